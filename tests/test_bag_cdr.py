@@ -48,6 +48,29 @@ POSE_COV = {
 IMAGE = {"header": {"stamp": {"sec": 0, "nanosec": 1}, "frame_id": "cam"}, "height": 1,
          "width": 3, "encoding": "mono8", "is_bigendian": 0, "step": 3, "data": b"\x01\x02\x03"}
 
+# what the view publishes on {ns}/markers (windtwin.outputs.scene): nested poses, points, text
+MARKER_ARRAY = {"markers": [
+    {"header": {"stamp": {"sec": 12, "nanosec": 5}, "frame_id": "wt1/ground"}, "ns": "windtwin", "id": 10,
+     "type": 4, "action": 0,
+     "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+     "scale": {"x": 1.5, "y": 0.0, "z": 0.0}, "color": {"r": 0.875, "g": 0.25, "b": 0.1875, "a": 1.0},  # float32-exact
+     "lifetime": {"sec": 0, "nanosec": 0}, "frame_locked": False,
+     "points": [{"x": -5.0, "y": 0.0, "z": 90.0}, {"x": -4.2, "y": 0.1, "z": 152.5}],
+     "colors": [], "texture_resource": "",
+     "texture": {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}, "format": "", "data": b""},
+     "uv_coordinates": [], "text": "", "mesh_resource": "", "mesh_file": {"filename": "", "data": b""},
+     "mesh_use_embedded_materials": False},
+    {"header": {"stamp": {"sec": 12, "nanosec": 5}, "frame_id": "wt1/ground"}, "ns": "windtwin", "id": 3,
+     "type": 9, "action": 0,
+     "pose": {"position": {"x": 0.0, "y": 0.0, "z": 170.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+     "scale": {"x": 0.0, "y": 0.0, "z": 7.9}, "color": {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0},
+     "lifetime": {"sec": 0, "nanosec": 0}, "frame_locked": False, "points": [], "colors": [],
+     "texture_resource": "",
+     "texture": {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""}, "format": "", "data": b""},
+     "uv_coordinates": [], "text": "RotSpeed 11.46 rpm", "mesh_resource": "",
+     "mesh_file": {"filename": "", "data": b""}, "mesh_use_embedded_materials": False},
+]}
+
 CASES = [
     ("sensor_msgs/msg/JointState", JOINT_STATE),
     ("geometry_msgs/msg/Vector3Stamped", VECTOR3_STAMPED),
@@ -58,6 +81,7 @@ CASES = [
     ("geometry_msgs/msg/PoseWithCovarianceStamped", POSE_COV),
     ("sensor_msgs/msg/Image", IMAGE),
     ("std_msgs/msg/Empty", {}),
+    ("visualization_msgs/msg/MarkerArray", MARKER_ARRAY),
 ]
 
 

@@ -26,6 +26,7 @@ TYPES = [
     "diagnostic_msgs/msg/KeyValue",
     "geometry_msgs/msg/PoseWithCovarianceStamped",
     "sensor_msgs/msg/Image",
+    "visualization_msgs/msg/MarkerArray",
 ]
 
 

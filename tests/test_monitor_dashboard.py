@@ -195,14 +195,21 @@ def _resolve_path(layout_path: str, messages: dict) -> float:
     return messages[topic][field][int(index)]
 
 
-def test_layout_paths_point_at_the_right_entries():
-    """Each plotted path, evaluated on the messages the twin's codec builds, gives the quantity its
-    label names (so a reordering of the JointState entries breaks this test, not the plot)."""
+def test_layout_paths_point_at_the_right_quantities_in_openfast_units():
+    """Each plotted path, evaluated on the channels message the view builds from the twin
+    codec's messages, gives the quantity its label names in its unit, computed here by hand from
+    the SI outputs (so a reordering of the channels or a wrong factor breaks this test, not the
+    plot)."""
+    from windtwin.turbine import load
+    from windtwin_ros.view import ViewBuilder
+
     codec = TopicCodec(TWIN_WIRING, {"blades": 3, "elements": 3}, "/wt1")
     y = {
+        "wind": {"wind_speed": np.array([11.4])},
         "controller": {"pitch": np.array([0.11]), "pitch_rate": np.array([0.0]),
                        "measured_generator_speed": np.array([0.0]),
-                       "generator_torque": np.array([0.0]), "electrical_power": np.array([5e6])},
+                       "generator_torque": np.array([43.0e3]), "electrical_power": np.array([5e6])},
+        "aero": {"element_force": np.zeros((3, 3)), "rotor_torque": np.array([4e6]), "thrust": np.array([7.5e5])},
         "rotor": {"element_position": np.arange(9.0).reshape(3, 3),
                   "element_velocity": np.zeros((3, 3)), "element_load": np.zeros((3, 3)),
                   "hub_velocity": np.array([0.0]), "root_force": np.zeros(3)},
@@ -212,20 +219,28 @@ def test_layout_paths_point_at_the_right_entries():
         "tower": {"top_displacement": np.array([0.3]), "top_velocity": np.array([0.0]),
                   "top_force": np.array([0.0])},
     }
-    topic_of = {"controller": "control/command", "rotor": "rotor/state",
-                "drivetrain": "drivetrain/state", "tower": "tower/state"}
-    messages = {f"/wt1/{topic_of[n]}": codec.message(n, v, 0) for n, v in y.items()}
-    expected = {"rotor speed (rad/s)": 1.2, "generator speed (rad/s)": 116.0,
-                "electrical power (W)": 5e6, "pitch (rad)": 0.11, "tower top displacement (m)": 0.3,
-                "blade 1 tip flap deflection (m)": 2.0, "blade 2 tip flap deflection (m)": 5.0,
-                "blade 3 tip flap deflection (m)": 8.0}
-    layout = build_layout("/wt1", n_blades=3, n_elements=3)
+    messages = {TWIN_WIRING.topic_of(n).name: codec.message(n, v, 0) for n, v in y.items()}
+    channels, _ = ViewBuilder(load("nrel5mw"), "/wt1").step(0, messages)
+    on_topics = {"/wt1/channels": cdr.decode("sensor_msgs/msg/JointState", channels)}
+    rpm = 60.0 / (2.0 * math.pi)
+    expected = {"RotSpeed (rpm)": 1.2 * rpm, "GenSpeed (rpm)": 116.0 * rpm, "GenPwr (kW)": 5000.0,
+                "GenTq (kN-m)": 43.0, "BldPitch1 (deg)": 0.11 * 180.0 / math.pi, "Wind1VelX (m/s)": 11.4,
+                "RotThrust (kN)": 750.0, "TTDspFA (m)": 0.3,
+                "OoPDefl1 (m)": 2.0, "OoPDefl2 (m)": 5.0, "OoPDefl3 (m)": 8.0}
+    layout = build_layout("/wt1")
     seen = {}
     for key, config in layout["configById"].items():
         for series in config.get("paths", []):
-            seen[series["label"]] = _resolve_path(series["value"], messages)
+            seen[series["label"]] = _resolve_path(series["value"], on_topics)
+            assert series["timestampMethod"] == "headerStamp"
+        if key.startswith("Plot!"):  # the title's unit is the unit of every series in it
+            unit = config["title"].rsplit("(", 1)[1].rstrip(")")
+            assert all(s["label"].endswith(f"({unit})") for s in config["paths"]), key
     assert seen == pytest.approx(expected)
     assert layout["configById"]["RawMessages!wtdiag"]["topicPath"] == "/wt1/diagnostics"
+    three_d = layout["configById"]["3D!wtview"]
+    assert three_d["topics"] == {"/wt1/markers": {"visible": True}}
+    assert three_d["followTf"] == ViewBuilder(load("nrel5mw"), "/wt1").frame == "wt1/ground"
 
 
 def test_layout_file_is_the_generated_layout_and_references_every_panel():
@@ -240,4 +255,4 @@ def test_layout_file_is_the_generated_layout_and_references_every_panel():
         return leaves(node["first"]) + leaves(node["second"])
 
     assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
-    assert {k.split("!")[0] for k in layout["configById"]} == {"Plot", "RawMessages"}
+    assert {k.split("!")[0] for k in layout["configById"]} == {"Plot", "RawMessages", "3D"}

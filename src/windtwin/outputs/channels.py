@@ -11,7 +11,10 @@ Adding a channel is adding one row.
 
 `ChannelCollector` turns decoded contract messages of one turbine into rows, one per step
 (the stamps that every used topic has); `read_channels(bag)` does it for a bag and gives a
-`ChannelData` (Time first, then every channel the bag provides, in table order).
+`ChannelData` (Time first, then every channel the bag provides, in table order);
+`step_values(messages)` does it for the messages of one step, which is what the live
+channels topic (windtwin_ros.view) publishes: the export and the live topic share this table
+and its conversions.
 """
 
 from __future__ import annotations
@@ -259,6 +262,26 @@ class ChannelCollector:
         matrix = np.column_stack([time] + [columns[c.name] for c in kept[1:]]) if stamps else np.zeros((0, len(kept)))
         return ChannelData(tuple(c.name for c in kept), tuple(c.unit for c in kept), matrix, description, missing,
                            namespace)
+
+
+# The entries of the live channels topic, in table order: every channel with a source (Time is
+# the message's header stamp).
+LIVE_CHANNELS: tuple[Channel, ...] = tuple(c for c in CHANNELS if c.source is not None)
+
+
+def step_values(messages: dict[str, dict]) -> dict[str, float]:
+    """Every channel of LIVE_CHANNELS in its unit from the decoded contract messages of one step
+    (relative topic -> message, all with the same stamp); NaN for a channel whose topic or entry
+    is missing. One InputError if the messages do not share a stamp."""
+    collector = ChannelCollector(LIVE_CHANNELS)
+    for topic, msg in messages.items():
+        collector.add(topic, msg)
+    data = collector.result("messages of one step")
+    if len(data.values) != 1:
+        stamps = sorted({join_stamp(m["header"]["stamp"]) for m in messages.values()})
+        raise InputError("messages", f"stamps {stamps[:4]}", "the messages of one step (one stamp)")
+    row = dict(zip(data.names, data.values[0].tolist()))
+    return {c.name: row.get(c.name, math.nan) for c in LIVE_CHANNELS}
 
 
 def bag_namespaces(topics: Iterable[str]) -> list[str]:

@@ -230,11 +230,12 @@ def tower_top_mass(turbine: Turbine) -> float:
     return float(turbine.nacelle_mass + turbine.hub_mass + turbine.yaw_bearing_mass)
 
 
-def _reduce_blade(turbine: Turbine, n: int):
+def blade_elements(turbine: Turbine, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(masses kg, nodes, edges) of the n lumped blade elements: equal-length segments of the
+    blade (edges, m from the root), each segment's mass (the mass per length integrated) at the
+    segment's centre of mass (nodes, m from the root). Cheap: no eigenvalue problem."""
     bs = turbine.blade_structure
     length = float(bs.span[-1])
-    ref = cantilever_modes(bs.span, bs.mass, bs.flap_stiffness)
-    omega1 = ref.omega[0]
     edges = np.linspace(0.0, length, n + 1)
     fine = np.union1d(np.linspace(0.0, length, 200 * n + 1), bs.span)  # exact for linear
     density = np.interp(fine, bs.span, bs.mass)
@@ -244,6 +245,14 @@ def _reduce_blade(turbine: Turbine, n: int):
         inside = (fine >= edges[i] - 1e-12) & (fine <= edges[i + 1] + 1e-12)
         masses[i] = np.trapezoid(density[inside], fine[inside])
         nodes[i] = np.trapezoid(density[inside] * fine[inside], fine[inside]) / masses[i]
+    return masses, nodes, edges
+
+
+def _reduce_blade(turbine: Turbine, n: int):
+    bs = turbine.blade_structure
+    ref = cantilever_modes(bs.span, bs.mass, bs.flap_stiffness)
+    omega1 = ref.omega[0]
+    masses, nodes, edges = blade_elements(turbine, n)
     phi = ref.shape_at(nodes, 0)
     phi_prev = np.concatenate([[0.0], phi[:-1]])
     outer_load = omega1**2 * np.cumsum((masses * phi)[::-1])[::-1]

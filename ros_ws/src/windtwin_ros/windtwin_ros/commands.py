@@ -26,6 +26,7 @@ TOPICS_DESCRIPTION = ("Like `ros2 topic list -t` and `ros2 topic hz` together: e
                       "measured over --duration seconds.")
 RECORD_DESCRIPTION = "Record ROS topics to MCAP (like ros2 bag record)."
 PLAY_DESCRIPTION = "Play an MCAP bag (like ros2 bag play)."
+VIEW_RATE_HZ = 20.0  # the view's channels and markers per wall second
 
 
 def require_rclpy() -> None:
@@ -65,15 +66,53 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1",
                    help="--foxglove: address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8765, help="--foxglove: TCP port (default 8765)")
+    add_bridge_arguments(p)
+
+
+def add_geometry_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of the view (`windtwin_view`, and the view `windtwin monitor --foxglove` runs)."""
+    p.add_argument("--turbine", default="nrel5mw",
+                   help="turbine drawn in the 3-D view: a preset or a turbine file (default nrel5mw)")
+    p.add_argument("--rate", type=float, default=VIEW_RATE_HZ, metavar="HZ",
+                   help=f"view: channels and markers per wall second (default {VIEW_RATE_HZ:g})")
+    p.add_argument("--deflection-scale", type=float, default=1.0, metavar="K",
+                   help="view: factor on the drawn deflections (default 1: true scale)")
+
+
+def add_view_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of `windtwin_view`."""
+    p.add_argument("--namespace", default="/wt1", help="turbine namespace (default /wt1)")
+    add_geometry_arguments(p)
+    p.add_argument("--duration", type=positive_seconds, default=None, help="stop after S wall seconds")
+
+
+def add_bridge_arguments(p: argparse.ArgumentParser) -> None:
+    """The bridge's own options (`windtwin_foxglove`, `windtwin monitor --foxglove`): the Origin
+    allow-list and the view it runs."""
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="--foxglove: also accept WebSocket handshakes from this browser origin "
+                        "(scheme://host[:port]; repeatable). Accepted anyway: no Origin (native clients), "
+                        "http(s)://localhost and 127.0.0.1 on any port, https://app.foxglove.dev")
+    p.add_argument("--no-view", action="store_true",
+                   help="--foxglove: do not run the view ({ns}/channels in OpenFAST units, {ns}/markers)")
+    add_geometry_arguments(p)
+
+
+def view_options(args: argparse.Namespace) -> dict | None:
+    """The `view` argument of FoxgloveBridge from parsed options (None with --no-view)."""
+    if args.no_view:
+        return None
+    return {"turbine": args.turbine, "rate_hz": args.rate, "deflection_scale": args.deflection_scale}
 
 
 def run_monitor(args: argparse.Namespace) -> int:
-    """The dashboard, the `--once` probe or the `--foxglove` bridge."""
+    """The dashboard, the `--once` probe or the `--foxglove` bridge (with the view)."""
     require_rclpy()
     if args.foxglove:
         from windtwin_ros.foxglove_bridge import run_bridge
 
-        return run_bridge(args.namespace, args.host, args.port, args.duration)
+        return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
+                          view_options(args))
     from windtwin_ros import monitor
 
     if args.once:

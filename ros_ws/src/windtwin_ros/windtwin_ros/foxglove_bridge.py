@@ -4,8 +4,13 @@ A node subscribes raw to every twin topic (those under the turbine's namespace, 
 `/clock`) as they appear in the ROS graph, and forwards each CDR payload as it arrived on a
 Foxglove channel with message encoding `cdr` and schema encoding `ros2msg` (the schema text
 rosbag2 stores, from `windtwin.bag.msgdefs.schema_text`), through the `foxglove-sdk` server
-(Foxglove WebSocket protocol, subprotocol `foxglove.sdk.v1`). The server binds to 127.0.0.1
-unless told otherwise: the data are the twin's, not the network's.
+(Foxglove WebSocket protocol, subprotocol `foxglove.sdk.v1`). The SDK server listens on an
+internal loopback port; the public port is `windtwin_ros.origin_proxy`, which refuses a
+WebSocket handshake from a browser Origin that is not allowed (HTTP 403) and otherwise passes
+the bytes through. It binds to 127.0.0.1 unless told otherwise: the data are the twin's, not
+the network's. With `view=True` (the default of `windtwin monitor --foxglove`) the bridge also
+runs the view (`windtwin_ros.view`: `{ns}/channels` in OpenFAST units and `{ns}/markers`) in
+its process, and bridges those topics like the others.
 
 `build_layout` writes the Foxglove layout in the format the app exports and imports
 (`configById`, `layout` mosaic tree, `globalVariables`, `userNodes`, `playbackConfig`); the
@@ -20,10 +25,13 @@ import signal
 import sys
 import time
 
-from windtwin.cosim.wiring import TWIN_WIRING
+from windtwin.cosim.codec import frame_id
 from windtwin.errors import InputError
+from windtwin.outputs.channels import CHANNELS_BY_NAME
 
+from .origin_proxy import OriginPolicy, OriginProxy
 from .topics import DEFAULT_NAMESPACE, message_class, monitor_qos, option_namespace, resolve
+from .view import CHANNEL_NAMES, CHANNELS_TOPIC, GROUND_FRAME, MARKERS_TOPIC
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
@@ -51,14 +59,18 @@ class FoxgloveBridge:
     """ROS node + Foxglove server; `poll_graph` adds a channel per newly seen twin topic."""
 
     def __init__(self, namespace: str | None = DEFAULT_NAMESPACE, host: str = DEFAULT_HOST,
-                 port: int = DEFAULT_PORT, node_name: str = "windtwin_foxglove"):
+                 port: int = DEFAULT_PORT, node_name: str = "windtwin_foxglove",
+                 allow_origins: tuple[str, ...] | list[str] = (), view: dict | None = None):
+        """view: None for no view, else the keyword arguments of `windtwin_ros.view.View`
+        (turbine, rate_hz, deflection_scale)."""
         import foxglove
         import rclpy
         from rclpy.node import Node
 
-        if not isinstance(port, int) or not 0 <= port <= 65535:
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InputError("--port", port, "a TCP port 0..65535 (0: any free port)")
         self.namespace = option_namespace(namespace)
+        policy = OriginPolicy(allow_origins)
         self._owns_context = not rclpy.ok()
         if self._owns_context:
             # SIGINT and SIGTERM are the bridge's own (`run` stops on either and closes
@@ -74,13 +86,20 @@ class FoxgloveBridge:
         self.executor = make_executor()
         self.executor.add_node(self.node)
         self.context = foxglove.Context()
+        self.server = self.proxy = self.view = None
         try:
-            self.server = foxglove.start_server(name="windtwin", host=host, port=port,
+            # the SDK server on a free internal loopback port, the Origin check on the public one
+            self.server = foxglove.start_server(name="windtwin", host="127.0.0.1", port=0,
                                                 context=self.context)
-        except Exception as exc:  # the SDK raises its own error for a busy or bad address
-            self.node.destroy_node()
-            if self._owns_context:
-                rclpy.try_shutdown()
+            self.proxy = OriginProxy(host, port, int(self.server.port), policy).start()
+            if view is not None:
+                from .view import View
+
+                self.view = View(self.namespace, node_name=f"{node_name}_view", executor=self.executor, **view)
+        except Exception as exc:
+            self._release()
+            if isinstance(exc, InputError):
+                raise
             raise InputError("--host/--port", f"{host}:{port}", f"a free local address ({exc})") from None
         self.host = host
         self.channels: dict[str, object] = {}
@@ -89,7 +108,8 @@ class FoxgloveBridge:
 
     @property
     def port(self) -> int:
-        return int(self.server.port)
+        """The public port (the Origin-checking proxy's)."""
+        return int(self.proxy.port)
 
     def poll_graph(self) -> list[str]:
         """Subscribe to twin topics not yet bridged; returns the names added."""
@@ -125,42 +145,57 @@ class FoxgloveBridge:
         stop = []
         previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
                     for sig in (signal.SIGINT, signal.SIGTERM)}
-        start = next_poll = time.monotonic()
+        start = next_poll = next_view = time.monotonic()
         try:
             while not stop and (duration_s is None or time.monotonic() - start < duration_s):
                 if time.monotonic() >= next_poll:
                     for name in self.poll_graph():
                         print(f"windtwin_foxglove: bridging {name}", flush=True)
                     next_poll = time.monotonic() + graph_period_s
-                self.executor.spin_once(timeout_sec=0.05)
+                if self.view is not None and time.monotonic() >= next_view:
+                    self.view.tick()
+                    next_view = max(next_view + self.view.period_s, time.monotonic())
+                self.executor.spin_once(timeout_sec=0.02 if self.view is not None else 0.05)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass  # SIGINT: rclpy's handler shut the context down
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
 
-    def close(self) -> None:
+    def _release(self) -> None:
         import rclpy
 
-        self.server.stop()
-        for channel in self.channels.values():
-            channel.close()
+        if self.view is not None:
+            self.view.close()
+        if self.proxy is not None:
+            self.proxy.stop()
+        if self.server is not None:
+            self.server.stop()
         self.executor.shutdown()
         self.node.destroy_node()
         if self._owns_context:
             rclpy.try_shutdown()
 
+    def close(self) -> None:
+        for channel in self.channels.values():
+            channel.close()
+        self._release()
 
-def run_bridge(namespace: str | None, host: str, port: int,
-               duration_s: float | None = None) -> int:
-    bridge = FoxgloveBridge(namespace, host=host, port=port)
+
+def run_bridge(namespace: str | None, host: str, port: int, duration_s: float | None = None,
+               allow_origins: tuple[str, ...] | list[str] = (), view: dict | None = None) -> int:
+    bridge = FoxgloveBridge(namespace, host=host, port=port, allow_origins=allow_origins, view=view)
     try:
         print(f"windtwin_foxglove: Foxglove WebSocket server on ws://{bridge.host}:{bridge.port} "
               f"for {bridge.namespace or '/'} (open it in Foxglove: Open connection, "
               f"Foxglove WebSocket)", flush=True)
+        if bridge.view is not None:
+            print(f"windtwin_foxglove: view on {resolve(bridge.namespace, CHANNELS_TOPIC)} and "
+                  f"{resolve(bridge.namespace, MARKERS_TOPIC)}", flush=True)
         bridge.run(duration_s)
     finally:
-        print(f"windtwin_foxglove: forwarded {bridge.forwarded} messages", flush=True)
+        print(f"windtwin_foxglove: forwarded {bridge.forwarded} messages, refused "
+              f"{bridge.proxy.refused} handshakes by Origin", flush=True)
         bridge.close()
     return 0
 
@@ -192,49 +227,82 @@ def _split(direction: str, items: list) -> object:
             "direction": direction, "splitPercentage": 100.0 * half / len(items)}
 
 
-def build_layout(namespace: str = DEFAULT_NAMESPACE, n_blades: int = 3,
-                 n_elements: int = 3) -> dict:
-    """Foxglove layout for a twin: Plot panels (rotor and generator speed, power, pitch,
-    tower-top and blade tip deflection, against the header stamp = simulated time) and a Raw
-    Messages panel on diagnostics. Message paths index the JointState arrays by the entry
-    order the wiring table gives each topic (`windtwin.cosim.wiring`)."""
-    ns = option_namespace(namespace)
-    dims = {"blades": n_blades, "elements": n_elements}
-    drive = TWIN_WIRING.topic("drivetrain/state").names(dims)
-    command = TWIN_WIRING.topic("control/command").names(dims)
-    rotor = TWIN_WIRING.topic("rotor/state").names(dims)
+# (panel key, title, channels) of the Plot panels, in OpenFAST units from {ns}/channels
+PLOTS = (
+    ("Plot!wtrotspeed", "Rotor speed", ("RotSpeed",)),
+    ("Plot!wtgenspeed", "Generator speed", ("GenSpeed",)),
+    ("Plot!wtpower", "Electrical power", ("GenPwr",)),
+    ("Plot!wtgentq", "Generator torque", ("GenTq",)),
+    ("Plot!wtpitch", "Blade pitch", ("BldPitch1",)),
+    ("Plot!wtwind", "Wind speed", ("Wind1VelX",)),
+    ("Plot!wtthrust", "Rotor thrust", ("RotThrust",)),
+    ("Plot!wttower", "Tower-top fore-aft deflection", ("TTDspFA",)),
+    ("Plot!wtoop", "Blade out-of-plane deflection", ("OoPDefl1", "OoPDefl2", "OoPDefl3")),
+)
+NREL5MW_HUB_HEIGHT_M = 90.0  # the camera's aim (NREL/TP-500-38060, Table 1-1)
 
-    def at(topic: str, field: str, names: list[str], entry: str) -> str:
-        return f"{resolve(ns, topic)}.{field}[{names.index(entry)}]"
 
-    tips = [(at("rotor/state", "position", rotor, f"blade{b}_elem{n_elements}"),
-             f"blade {b} tip flap deflection (m)") for b in range(1, n_blades + 1)]
-    panels = {
-        "Plot!wtspeed": _plot("Rotor and generator speed (rad/s)", [
-            (at("drivetrain/state", "velocity", drive, "rotor"), "rotor speed (rad/s)"),
-            (at("drivetrain/state", "velocity", drive, "generator"), "generator speed (rad/s)")]),
-        "Plot!wtpower": _plot("Electrical power (W)", [
-            (at("control/command", "effort", command, "electrical_power"), "electrical power (W)")]),
-        "Plot!wtpitch": _plot("Blade pitch (rad)", [
-            (at("control/command", "position", command, "pitch"), "pitch (rad)")]),
-        "Plot!wttower": _plot("Tower-top fore-aft displacement (m)", [
-            (f"{resolve(ns, 'tower/state')}.position[0]", "tower top displacement (m)")]),
-        "Plot!wttip": _plot("Blade tip flap deflection (m)", tips),
-        "RawMessages!wtdiag": {"topicPath": resolve(ns, "diagnostics"), "diffEnabled": False,
-                               "diffMethod": "custom", "diffTopicPath": "",
-                               "showFullMessageForDiff": False, "expansion": "all"},
+def channel_path(namespace: str, name: str) -> str:
+    """The Foxglove message path of an OpenFAST channel on `{ns}/channels` (a JointState whose
+    entries are `view.CHANNEL_NAMES`: message paths index the array, they cannot look a name up)."""
+    return f"{resolve(namespace, CHANNELS_TOPIC)}.position[{CHANNEL_NAMES.index(name)}]"
+
+
+def channel_label(name: str) -> str:
+    return f"{name} {CHANNELS_BY_NAME[name].unit}"
+
+
+def _three_d(ns: str, hub_height: float) -> dict:
+    """The 3D panel on `{ns}/markers`, display frame `{ns}/ground`, looking at the rotor from
+    upwind and to the side, with a ground grid."""
+    ground = frame_id(ns, GROUND_FRAME)
+    hub_height = round(float(hub_height), 1)
+    return {
+        "cameraState": {"perspective": True, "distance": 4.0 * hub_height, "phi": 75.0,
+                        "thetaOffset": -135.0, "target": [0.0, 0.0, 0.0],
+                        "targetOffset": [0.0, 0.0, 0.8 * hub_height],
+                        "targetOrientation": [0.0, 0.0, 0.0, 1.0], "fovy": 45.0, "near": 0.5,
+                        "far": 5000.0},
+        "followMode": "follow-pose",
+        "followTf": ground,
+        "scene": {},
+        "transforms": {},
+        "topics": {resolve(ns, MARKERS_TOPIC): {"visible": True}},
+        "layers": {"grid": {"layerId": "foxglove.Grid", "visible": True, "frameLocked": True,
+                            "label": "Grid", "instanceId": "grid", "frameId": ground,
+                            "size": 4.0 * hub_height, "divisions": 20, "lineWidth": 1,
+                            "color": "#248eff", "position": [0.0, 0.0, 0.0],
+                            "rotation": [0.0, 0.0, 0.0]}},
+        "publish": {"type": "point", "poseTopic": "", "pointTopic": "", "poseEstimateTopic": ""},
+        "imageMode": {},
     }
-    plots = [key for key in panels if key.startswith("Plot!")]
+
+
+def build_layout(namespace: str = DEFAULT_NAMESPACE, hub_height: float = NREL5MW_HUB_HEIGHT_M) -> dict:
+    """Foxglove layout for a twin: a 3D panel on the markers, Plot panels of OpenFAST channels
+    in their units (rpm, kW, kN-m, deg, m/s, kN, m) from `{ns}/channels` against the header
+    stamp (simulated time), and a Raw Messages panel on diagnostics."""
+    ns = option_namespace(namespace)
+    panels = {key: _plot(f"{title} ({CHANNELS_BY_NAME[names[0]].bare_unit})",
+                         [(channel_path(ns, n), channel_label(n)) for n in names])
+              for key, title, names in PLOTS}
+    panels["3D!wtview"] = _three_d(ns, hub_height)
+    panels["RawMessages!wtdiag"] = {"topicPath": resolve(ns, "diagnostics"), "diffEnabled": False,
+                                    "diffMethod": "custom", "diffTopicPath": "",
+                                    "showFullMessageForDiff": False, "expansion": "all"}
+    plots = [key for key, _, _ in PLOTS]
+    half = (len(plots) + 1) // 2
     return {
         "configById": panels,
         "globalVariables": {},
         "userNodes": {},
         "playbackConfig": {"speed": 1.0},
-        "layout": {"first": _split("column", plots[:3]),
-                   "second": {"first": _split("column", plots[3:]),
-                              "second": "RawMessages!wtdiag",
-                              "direction": "column", "splitPercentage": 66.7},
-                   "direction": "row", "splitPercentage": 50.0},
+        "layout": {"first": {"first": "3D!wtview", "second": "RawMessages!wtdiag",
+                             "direction": "column", "splitPercentage": 70.0},
+                   "second": {"first": _split("column", plots[:half]),
+                              "second": _split("column", plots[half:]),
+                              "direction": "row", "splitPercentage": 50.0},
+                   "direction": "row", "splitPercentage": 40.0},
     }
 
 
@@ -243,8 +311,11 @@ def layout_json(namespace: str = DEFAULT_NAMESPACE, **kwargs) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`windtwin_foxglove [--namespace NS] [--host H] [--port P] [--duration S] [--ros-args ...]`"""
+    """`windtwin_foxglove [--namespace NS] [--host H] [--port P] [--duration S] [--allow-origin O]
+    [--no-view] [--turbine T] [--rate HZ] [--deflection-scale K] [--ros-args ...]`"""
     from rclpy.utilities import remove_ros_args
+
+    from .commands import add_bridge_arguments, view_options
 
     argv = remove_ros_args(sys.argv if argv is None else ["windtwin_foxglove", *argv])[1:]
     parser = argparse.ArgumentParser(prog="windtwin_foxglove", description=__doc__.splitlines()[0])
@@ -253,15 +324,20 @@ def main(argv: list[str] | None = None) -> int:
                         help="address to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="TCP port (0: any free one)")
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    add_bridge_arguments(parser)
     parser.add_argument("--write-layout", metavar="FILE", default=None,
-                        help="write the Foxglove layout for the namespace to FILE and exit")
+                        help="write the Foxglove layout for the namespace (camera at the --turbine's "
+                             "hub height) to FILE and exit")
     args = parser.parse_args(argv)
     try:
         if args.write_layout:
+            from .view import load_turbine
+
             with open(args.write_layout, "w", encoding="utf-8") as out:
-                out.write(layout_json(args.namespace))
+                out.write(layout_json(args.namespace, hub_height=float(load_turbine(args.turbine).hub_height)))
             return 0
-        return run_bridge(args.namespace, args.host, args.port, args.duration)
+        return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
+                          view_options(args))
     except InputError as exc:
         print(f"windtwin_foxglove: error: {exc}", file=sys.stderr)
         return 2

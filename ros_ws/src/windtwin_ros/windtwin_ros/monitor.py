@@ -28,7 +28,7 @@ from typing import Any, Mapping, Sequence
 
 from windtwin.errors import InputError
 
-from .topics import COUPLING_TOPIC, TWIN_TOPICS, option_namespace, stamp_ns_from_cdr
+from .topics import COUPLING_TOPIC, TWIN_TOPICS, drain, option_namespace, stamp_ns_from_cdr
 
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
@@ -335,13 +335,7 @@ class Monitor:
             if remaining <= 0:
                 break
             time.sleep(min(remaining, self.poll_s))
-            # Drain. rclpy's executor alternates: a call that runs a callback, then one that
-            # only rebuilds its wait set; so stop after two calls in a row that run nothing.
-            idle = 0
-            while idle < 2:
-                before = self._callbacks
-                rclpy.spin_once(self.node, timeout_sec=0.0)
-                idle = idle + 1 if self._callbacks == before else 0
+            drain(lambda: rclpy.spin_once(self.node, timeout_sec=0.0), lambda: self._callbacks)
 
     def dashboard(self) -> dict:
         self._absorb_diagnostics()

@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import asdict, dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 from windtwin.bag.cdr import header_stamp_ns
 from windtwin.cosim.config.fields import ros_namespace
@@ -80,6 +80,17 @@ def monitor_qos(depth: int = 1000):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+def drain(spin_once: Callable[[], None], callbacks: Callable[[], int]) -> None:
+    """Run every callback that is ready now. rclpy's executor alternates: a call that runs a
+    callback, then one that only rebuilds its wait set; so stop after two calls in a row that
+    run nothing (`callbacks()` counts the callbacks run so far)."""
+    idle = 0
+    while idle < 2:
+        before = callbacks()
+        spin_once()
+        idle = idle + 1 if callbacks() == before else 0
 
 
 def rate_from_arrivals(arrivals: Sequence[float]) -> float | None:
