@@ -285,21 +285,18 @@ def test_foxglove_bridge_advertises_twin_topics_as_ros2msg_cdr_and_forwards_payl
         # Wait until the bridge has discovered the twin's topics.
         bridged = set()
         deadline = time.monotonic() + 15
-        while len(bridged) < 8 and time.monotonic() < deadline:
+        wanted = {"/wt1/drivetrain/state", "/wt1/channels", "/wt1/markers", "/clock", "/wt1/diagnostics"}
+        while not wanted <= bridged and time.monotonic() < deadline:
             line = bridge.stdout.readline()
             if "bridging" in line:
                 bridged.add(line.split("bridging")[1].strip())
-        assert "/wt1/drivetrain/state" in bridged
+        assert wanted <= bridged, bridged
 
-        sock = socket.create_connection(("127.0.0.1", port), timeout=10)
-        key = base64.b64encode(os.urandom(16)).decode()
-        sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-                      f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-                      "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n")
-                     .encode())
-        response = b""
-        while b"\r\n\r\n" not in response:
-            response += sock.recv(1)
+        # a web page elsewhere may not connect (the Origin check in front of the server)
+        refused, evil = _handshake(port, "http://evil.example")
+        evil.close()
+        assert refused.startswith(b"HTTP/1.1 403"), refused
+        response, sock = _handshake(port, None)
         assert response.startswith(b"HTTP/1.1 101"), response
         channels, server_info = {}, None
         deadline = time.monotonic() + 10
@@ -312,31 +309,113 @@ def test_foxglove_bridge_advertises_twin_topics_as_ros2msg_cdr_and_forwards_payl
                 server_info = message
             elif message["op"] == "advertise":
                 channels.update({c["topic"]: c for c in message["channels"]})
-        # Subscribe to the coupling topic and check the forwarded payload is the CDR message
-        # the twin published (messageData: opcode 0x01, subscription id, log time, payload).
-        drive = channels["/wt1/drivetrain/state"]
-        _send_text(sock, json.dumps({"op": "subscribe",
-                                     "subscriptions": [{"id": 7, "channelId": drive["id"]}]}))
-        payload = None
-        while time.monotonic() < deadline + 10 and payload is None:
+        # Subscribe to the coupling topic and to the view's topics and check the forwarded
+        # payloads (messageData: opcode 0x01, subscription id, log time, payload): the CDR
+        # message the twin published, and the view's channels and markers of it.
+        ids = {7: "/wt1/drivetrain/state", 8: "/wt1/channels", 9: "/wt1/markers"}
+        _send_text(sock, json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": i, "channelId": channels[topic]["id"]} for i, topic in ids.items()]}))
+        payloads = {}
+        while time.monotonic() < deadline + 10 and len(payloads) < len(ids):
             opcode, data = _read_frame(sock)
-            if opcode == 2 and data[0] == 0x01 and int.from_bytes(data[1:5], "little") == 7:
-                payload = data[13:]
+            if opcode == 2 and data[0] == 0x01 and int.from_bytes(data[1:5], "little") in ids:
+                payloads[ids[int.from_bytes(data[1:5], "little")]] = data[13:]
         sock.close()
         from windtwin.bag import cdr
 
-        message = cdr.decode("sensor_msgs/msg/JointState", payload)
+        message = cdr.decode("sensor_msgs/msg/JointState", payloads["/wt1/drivetrain/state"])
         assert message["name"] == ["rotor", "generator"]
         assert message["velocity"] == [ROTOR_SPEED, GENERATOR_SPEED]
+        live = cdr.decode("sensor_msgs/msg/JointState", payloads["/wt1/channels"])
+        values = dict(zip(live["name"], live["position"]))
+        assert values["RotSpeed"] == pytest.approx(ROTOR_SPEED * 30 / math.pi)
+        assert values["GenPwr"] == pytest.approx(POWER / 1e3)
+        assert values["BldPitch1"] == pytest.approx(math.degrees(PITCH))
+        assert values["TTDspFA"] == pytest.approx(TOWER_TOP)
+        markers = cdr.decode("visualization_msgs/msg/MarkerArray", payloads["/wt1/markers"])["markers"]
+        assert {m["header"]["frame_id"] for m in markers} == {"wt1/ground"}
+        assert markers[0]["points"][-1]["x"] == pytest.approx(TOWER_TOP)  # the tower top, displaced
+        for stamp in (markers[0]["header"]["stamp"], live["header"]["stamp"]):  # simulated time, a step's
+            assert stamp["sec"] < 100 and stamp["nanosec"] % SIM_STEP_NS == 0
         assert server_info is not None
         for topic, type_name in [("/wt1/drivetrain/state", "sensor_msgs/msg/JointState"),
                                  ("/wt1/wind/inflow", "geometry_msgs/msg/Vector3Stamped"),
                                  ("/wt1/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+                                 ("/wt1/channels", "sensor_msgs/msg/JointState"),
+                                 ("/wt1/markers", "visualization_msgs/msg/MarkerArray"),
                                  ("/clock", "rosgraph_msgs/msg/Clock")]:
             channel = channels[topic]
             assert channel["encoding"] == "cdr"
             assert channel["schemaEncoding"] == "ros2msg"
             assert channel["schemaName"] == type_name
         assert "MSG: std_msgs/Header" in channels["/wt1/drivetrain/state"]["schema"]
+        assert "MSG: visualization_msgs/Marker" in channels["/wt1/markers"]["schema"]
     finally:
         _stop(bridge)
+    assert "refused 1 handshakes by Origin" in bridge.stdout.read()
+
+
+def _handshake(port: int, origin: str | None):
+    """A WebSocket opening handshake on a raw socket: (response head, socket)."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                  "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n"
+                  + (f"Origin: {origin}\r\n" if origin else "") + "\r\n").encode())
+    response = b""
+    while b"\r\n\r\n" not in response:
+        chunk = sock.recv(1)
+        if not chunk:
+            break
+        response += chunk
+    return response, sock
+
+
+def receive_view(namespace: str, seconds: float) -> None:
+    """Subscribe like a monitoring tool (default QoS) to the view's topics and print the first
+    channels message and marker array as JSON (run in a subprocess, own domain)."""
+    import rclpy
+    from rclpy.node import Node
+
+    from windtwin.bag import cdr
+    from windtwin_ros.topics import message_class
+
+    rclpy.init()
+    node = Node("view_client")
+    got = {}
+    for topic, type_name in [("channels", "sensor_msgs/msg/JointState"),
+                             ("markers", "visualization_msgs/msg/MarkerArray")]:
+        node.create_subscription(message_class(type_name), f"{namespace}/{topic}",
+                                 lambda payload, t=topic, n=type_name: got.setdefault(t, cdr.decode(n, payload)),
+                                 10, raw=True)
+    end = time.monotonic() + seconds
+    while len(got) < 2 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(json.dumps(got, default=lambda b: b.hex()), flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def test_view_publishes_channels_in_openfast_units_and_markers(twin):
+    view = subprocess.Popen([sys.executable, "-m", "windtwin_ros.view", "--rate", "10", "--duration", "30"],
+                            env=_env(twin), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert "publishing /wt1/channels and /wt1/markers" in view.stdout.readline()
+        result = subprocess.run([sys.executable, "-c", "import test_monitor_live as t; t.receive_view('/wt1', 20)"],
+                                env=_env(twin), capture_output=True, text=True, timeout=60)
+    finally:
+        _stop(view)
+    assert result.returncode == 0, result.stderr
+    got = json.loads(result.stdout)
+    values = dict(zip(got["channels"]["name"], got["channels"]["position"]))
+    assert values["RotSpeed"] == pytest.approx(11.459156)          # 1.2 rad/s in rpm
+    assert values["GenSpeed"] == pytest.approx(1107.7184)          # 116 rad/s in rpm
+    assert values["GenPwr"] == pytest.approx(4200.0) and values["BldPitch2"] == pytest.approx(2.8647890)
+    assert [values[f"OoPDefl{b}"] for b in (1, 2, 3)] == pytest.approx([0.9, 1.0, 1.1])
+    markers = got["markers"]["markers"]
+    assert [m["id"] for m in markers] == [0, 1, 2, 3, 10, 11, 12]
+    blade1 = markers[4]["points"]
+    assert len(blade1) == 3 + 2 and blade1[-1]["z"] > 150.0  # azimuth 0: blade 1 up, tip above 150 m
+    for stamp in (markers[0]["header"]["stamp"], got["channels"]["header"]["stamp"]):  # simulated time, a step's
+        assert stamp["sec"] < 100 and stamp["nanosec"] % SIM_STEP_NS == 0
