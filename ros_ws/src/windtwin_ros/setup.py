@@ -29,6 +29,7 @@ setup(
             "windtwin_replay = windtwin_ros.replay:main",
             "windtwin_monitor = windtwin_ros.monitor:main",
             "windtwin_foxglove = windtwin_ros.foxglove_bridge:main",
+            "windtwin_view = windtwin_ros.view:main",
         ],
     },
 )

@@ -26,7 +26,7 @@ TOPICS_DESCRIPTION = ("Like `ros2 topic list -t` and `ros2 topic hz` together: e
                       "measured over --duration seconds.")
 RECORD_DESCRIPTION = "Record ROS topics to MCAP (like ros2 bag record)."
 PLAY_DESCRIPTION = "Play an MCAP bag (like ros2 bag play)."
-VIEW_RATE_HZ = 20.0  # the view's channels and markers per wall second
+VIEW_RATE_HZ = 10.0  # the view's channels and markers per wall second
 
 
 def require_rclpy() -> None:

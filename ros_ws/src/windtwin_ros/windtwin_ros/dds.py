@@ -8,6 +8,12 @@ transports are shared memory and UDPv4 on 127.0.0.1 (the participant's default p
 "Transport descriptors" and "interfaceWhiteList"). The file is written once into windtwin's
 cache folder (its content never changes) and named by FASTRTPS_DEFAULT_PROFILES_FILE, the
 variable rmw_fastrtps reads; a user's own profile (that variable already set) is left alone.
+
+A DDS client that is not ROS (Eclipse Cyclone DDS, PyPI `cyclonedds`) sees such a twin only
+over loopback unicast: `cyclonedds_loopback_config()` is its CYCLONEDDS_URI (the loopback
+interface, no multicast, the peer 127.0.0.1, participant indices up to 32 like rmw_fastrtps's
+LOCALHOST range; measured with cyclonedds 11.0.1, /work/shared/reference/ros2-on-pypi.md).
+docs/monitoring.md says how to use it.
 """
 
 from __future__ import annotations
@@ -64,3 +70,21 @@ def restrict_to_loopback(env: dict) -> dict:
     if local and not env.get("ROS_STATIC_PEERS") and PROFILE_VARIABLE not in env:
         env[PROFILE_VARIABLE] = str(loopback_profile())
     return env
+
+
+def cyclonedds_loopback_config(max_participant_index: int = 32) -> str:
+    """CYCLONEDDS_URI text for a Cyclone DDS client of a LOCALHOST twin: interface `lo`, no
+    multicast, unicast discovery of 127.0.0.1 for participant indices 0..max_participant_index
+    (above the number of DDS processes on the machine: the twin's nodes, bring-up, recorder,
+    monitors, the client itself). At most 120: the RTPS port mapping gives participant i of
+    domain d the unicast port 7400 + 250 d + 10 + 2 i (OMG DDSI-RTPS 2.5, 9.6.1.1), inside its
+    domain's 250 ports."""
+    if isinstance(max_participant_index, bool) or not isinstance(max_participant_index, int) \
+            or not 1 <= max_participant_index <= 120:
+        from windtwin.errors import InputError
+
+        raise InputError("max_participant_index", max_participant_index, "an integer from 1 to 120")
+    return ('<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces>'
+            "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+            f"<MaxAutoParticipantIndex>{max_participant_index}</MaxAutoParticipantIndex>"
+            '<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>')

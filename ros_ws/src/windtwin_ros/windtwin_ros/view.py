@@ -20,7 +20,7 @@ series by the `name` entries (`/wt1/channels/RotSpeed/position`), Foxglove plots
 std_msgs/Float64MultiArray is deprecated, and diagnostic_msgs/KeyValue holds strings a plot
 cannot draw. Payloads are encoded by `windtwin.bag.cdr` like every twin payload.
 
-The output is a decimated live view (default 20 per wall second), not the record: every step
+The output is a decimated live view (default 10 per wall second), not the record: every step
 is in the bag (`windtwin export`). Only the newest step's messages are decoded.
 """
 
@@ -47,7 +47,9 @@ CHANNELS_TOPIC = "channels"
 MARKERS_TOPIC = "markers"
 GROUND_FRAME = "ground"
 JOINT_STATE = "sensor_msgs/msg/JointState"
-DEPTH = 16          # steps kept per input topic (newest first matter)
+# Steps kept per input topic, by the middleware between ticks and here: the lockstep's topics
+# are at most a step apart, so the newest few of each always share a step.
+DEPTH = 4
 CHANNEL_NAMES = [c.name for c in LIVE_CHANNELS]
 INPUT_TOPICS = tuple(sorted({c.source.topic for c in LIVE_CHANNELS}))
 
@@ -135,8 +137,9 @@ def _check_rate(rate_hz: float) -> float:
 class View:
     """The ROS side: subscriptions, the two publishers, `tick()` publishes the newest step.
 
-    `executor=None`: the view services its own node (`run`); otherwise its node is added to
-    that executor (the Foxglove bridge's), whose owner calls `tick()` every `period_s`.
+    `executor=None`: the view services its node with an executor of its own (`run`);
+    otherwise its node is added to that executor (the Foxglove bridge's), whose owner calls
+    `tick()` every `period_s`.
     """
 
     def __init__(self, namespace: str | None = DEFAULT_NAMESPACE, turbine="nrel5mw",
@@ -172,9 +175,15 @@ class View:
         (channels, channels_type), (markers, markers_type) = view_outputs(self.namespace)
         self.channels_pub = self.node.create_publisher(message_class(channels_type), channels, out_qos)
         self.markers_pub = self.node.create_publisher(message_class(markers_type), markers, out_qos)
+        # standalone: an executor of its own, serviced in bursts by `run` (rclpy.spin_once(node)
+        # would add and remove the node on every call)
+        self._own_executor = executor is None
+        if executor is None:
+            from rclpy.executors import SingleThreadedExecutor
+
+            executor = SingleThreadedExecutor()
         self.executor = executor
-        if executor is not None:
-            executor.add_node(self.node)
+        executor.add_node(self.node)
 
     def _on(self, topic: str, payload: bytes) -> None:
         self._callbacks += 1
@@ -198,8 +207,6 @@ class View:
 
     def run(self, duration_s: float | None = None) -> None:
         """Service the node in bursts, one tick per period, until `duration_s`, SIGINT or SIGTERM."""
-        import rclpy
-
         stop = []
         previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
                     for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -208,7 +215,7 @@ class View:
             while not stop and (duration_s is None or time.monotonic() - start < duration_s):
                 time.sleep(max(0.0, next_tick - time.monotonic()))
                 next_tick = max(next_tick + self.period_s, time.monotonic())
-                drain(lambda: rclpy.spin_once(self.node, timeout_sec=0.0), lambda: self._callbacks)
+                drain(lambda: self.executor.spin_once(timeout_sec=0.0), lambda: self._callbacks)
                 self.tick()
         finally:
             for sig, handler in previous.items():
@@ -217,8 +224,9 @@ class View:
     def close(self) -> None:
         import rclpy
 
-        if self.executor is not None:
-            self.executor.remove_node(self.node)
+        self.executor.remove_node(self.node)
+        if self._own_executor:
+            self.executor.shutdown()
         self.node.destroy_node()
         if self._owns_context:
             rclpy.try_shutdown()
