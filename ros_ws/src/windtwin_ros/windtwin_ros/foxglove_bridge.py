@@ -89,18 +89,19 @@ class FoxgloveBridge:
         self.server = self.proxy = self.view = None
         try:
             # the SDK server on a free internal loopback port, the Origin check on the public one
-            self.server = foxglove.start_server(name="windtwin", host="127.0.0.1", port=0,
-                                                context=self.context)
+            try:
+                self.server = foxglove.start_server(name="windtwin", host="127.0.0.1", port=0,
+                                                    context=self.context)
+            except Exception as exc:  # the SDK raises its own error type
+                raise InputError("internal port", "127.0.0.1:0", f"a free loopback port ({exc})") from None
             self.proxy = OriginProxy(host, port, int(self.server.port), policy).start()
             if view is not None:
                 from .view import View
 
                 self.view = View(self.namespace, node_name=f"{node_name}_view", executor=self.executor, **view)
-        except Exception as exc:
+        except BaseException:
             self._release()
-            if isinstance(exc, InputError):
-                raise
-            raise InputError("--host/--port", f"{host}:{port}", f"a free local address ({exc})") from None
+            raise
         self.host = host
         self.channels: dict[str, object] = {}
         self._subscriptions = []
