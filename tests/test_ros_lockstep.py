@@ -71,10 +71,12 @@ def test_bad_stale_and_duplicate_payloads_are_refused():
     ls.start()
     ls.offer("a", stamped(0))
     ls.advance()
-    ls.offer("a", stamped(0))  # stale now
-    ls.offer("a", stamped(STEP + 1))  # not a multiple of the step
     ls.offer("a", stamped(STEP))
-    ls.offer("a", stamped(STEP))  # duplicate
+    ls.advance()
+    ls.offer("a", stamped(STEP))  # stale now
+    ls.offer("a", stamped(2 * STEP + 1))  # not a multiple of the step
+    ls.offer("a", stamped(2 * STEP))
+    ls.offer("a", stamped(2 * STEP))  # duplicate
     assert len(ls.rejected) == 3
     assert ls.ready() and ls.missing() == []
 

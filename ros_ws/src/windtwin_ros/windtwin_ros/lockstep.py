@@ -7,6 +7,19 @@ depend on the arrival order (docs/design.md, co-simulation contract; coupling-no
 "determinism comes from the data"). This module holds that bookkeeping and the stepper
 protocol; `windtwin_ros.twin_io` binds a core unit to it and `windtwin_ros.node` wraps it in
 an rclpy node.
+
+Two things let a run be held and restarted without losing determinism
+(`windtwin_ros.control` decides when):
+
+- a hold: `hold = K` keeps the node from computing step K (it has published t_K and waits);
+  the stall watchdog is off while the node stands at its hold, and pacing starts again from
+  the moment the hold is lifted;
+- epochs: `restart()` begins the run again at stamp 0 (epoch + 1). Each topic's epoch is
+  counted from its own stream: a run has one stamp 0 per topic, so the n-th stamp 0 on a
+  topic opens its run n, and the stamps after it (one writer's messages arrive in order)
+  belong to that run. Payloads are filed by
+  (epoch, stamp), so messages of the new run that arrive before this node has finished the
+  old one wait for it, and late ones of the old run are never mixed into the new.
 """
 
 from __future__ import annotations
@@ -33,6 +46,10 @@ class Stepper(Protocol):
 
     def final(self, k: int, payloads: Mapping[str, bytes]) -> None:
         """See the payloads of the last stamp t_k (k = n_steps); nothing is published."""
+
+    # Optional: `available(stamp_ns) -> bool` (the stepper can produce the payloads of that
+    # stamp now; a live source says no until its sample is in) and `restart()` (back to the
+    # plan's initial state, before the stamp-0 payloads of a new epoch).
 
 
 @dataclass
@@ -99,7 +116,10 @@ class Lockstep:
         self.pace = float(pace)
         self.clock = clock
         self.k = 0
-        self.buffer: dict[int, dict[str, bytes]] = {}
+        self.epoch = 0
+        self.hold: int | None = None  # step not to compute (None: run to the end)
+        self.buffer: dict[tuple[int, int], dict[str, bytes]] = {}  # (epoch, stamp) -> topic -> payload
+        self._zeros: dict[str, int] = {}  # topic -> stamp-0 messages received (runs begun)
         self.started = False
         self.t0_wall = 0.0
         self.last_progress = 0.0
@@ -117,6 +137,33 @@ class Lockstep:
         """Stamp the node waits for (t_k)."""
         return self.k * self.step_ns
 
+    @property
+    def held(self) -> bool:
+        """The node stands at its hold (it computes nothing until the hold moves or goes)."""
+        return self.started and self.hold is not None and self.k >= self.hold
+
+    def set_hold(self, hold: int | None) -> None:
+        """Hold before step `hold` (None: run on). Lifting a hold restarts the pacing clock and
+        the stall watchdog from now, so neither counts the time spent held."""
+        was_held = self.held
+        self.hold = None if hold is None else int(hold)
+        if was_held and not self.held:
+            now = self.clock()
+            self.last_progress = now
+            if self.k > 0:
+                self.t0_wall = now - self.k * self.step_ns / NS_PER_S / self.pace if self.pace > 0 else now
+
+    def restart(self) -> dict[str, bytes]:
+        """Begin the run again at stamp 0 in the next epoch; returns the stamp-0 payloads.
+
+        Payloads of the old epoch still buffered are dropped; those of the new one are kept."""
+        self.epoch += 1
+        self.k = 0
+        self.buffer = {key: slot for key, slot in self.buffer.items() if key[0] >= self.epoch}
+        getattr(self.stepper, "restart", lambda: None)()
+        self.t0_wall = self.last_progress = self.clock()
+        return self.stepper.initial()
+
     def start(self) -> dict[str, bytes]:
         """Payloads of stamp 0; starts the wall clock of pacing and of the stall watchdog."""
         self.started = True
@@ -132,10 +179,19 @@ class Lockstep:
         if stamp % self.step_ns:
             self.rejected.append(f"{topic}: stamp {stamp} ns is not a multiple of the step {self.step_ns} ns")
             return
-        if stamp < self.stamp_ns:
+        zeros = self._zeros.get(topic, 0)
+        # the n-th stamp 0 on a topic opens its run n (a reset, control.RESET); other stamps
+        # belong to the topic's latest run
+        epoch = zeros if stamp == 0 else max(zeros - 1, 0)
+        if epoch < self.epoch or (epoch == self.epoch and stamp < self.stamp_ns):
             self.rejected.append(f"{topic}: stale stamp {stamp} ns (waiting for {self.stamp_ns} ns)")
             return
-        slot = self.buffer.setdefault(stamp, {})
+        if epoch > self.epoch + 1:
+            self.rejected.append(f"{topic}: second message for stamp {stamp} ns")
+            return
+        if stamp == 0:
+            self._zeros[topic] = zeros + 1
+        slot = self.buffer.setdefault((epoch, stamp), {})
         if topic in slot:
             self.rejected.append(f"{topic}: second message for stamp {stamp} ns")
             return
@@ -143,22 +199,32 @@ class Lockstep:
 
     def ready(self) -> bool:
         """Step k can run (k < n_steps), or the last stamp is complete (k = n_steps)."""
-        if not self.started or self.k > self.n_steps:
+        if not self.started or self.k > self.n_steps or self.held:
             return False
-        slot = self.buffer.get(self.stamp_ns)
-        return slot is not None and all(t in slot for t in self.waits)
+        slot = self.buffer.get((self.epoch, self.stamp_ns))
+        if slot is None or not all(t in slot for t in self.waits):
+            return False
+        return self.k == self.n_steps or self._available((self.k + 1) * self.step_ns)
+
+    def _available(self, stamp_ns: int) -> bool:
+        available = getattr(self.stepper, "available", None)
+        return available is None or available(stamp_ns)
 
     def missing(self) -> list[str]:
-        """Topics without a payload for the stamp the node waits for."""
-        slot = self.buffer.get(self.stamp_ns, {})
-        return [t for t in self.waits if t not in slot]
+        """Topics without a payload for the stamp the node waits for (and the stepper's own
+        source when it has nothing for the next stamp yet)."""
+        slot = self.buffer.get((self.epoch, self.stamp_ns), {})
+        missing = [t for t in self.waits if t not in slot]
+        if self.k < self.n_steps and not self._available((self.k + 1) * self.step_ns):
+            missing.append(getattr(self.stepper, "source", "the stepper's source"))
+        return missing
 
     def advance(self) -> tuple[dict[str, bytes], float]:
         """Run step k; returns (payloads of t_{k+1}, wall time they are due; 0 = now).
 
         At k = n_steps it only hands the last stamp to `stepper.final` and returns nothing.
         """
-        slot = self.last_slot = self.buffer.pop(self.stamp_ns)
+        slot = self.last_slot = self.buffer.pop((self.epoch, self.stamp_ns))
         if self.k == 0:
             # Pacing counts from the moment the whole graph runs (all stamp-0 inputs are here),
             # not from this node's own start, which may precede its neighbours' by seconds.
@@ -178,8 +244,8 @@ class Lockstep:
         self.stats.record(now, (now - due) if due > 0 else None)
 
     def stalled_for(self) -> float:
-        """Wall seconds since the last step (0 before the start)."""
-        if not self.started or self.done:
+        """Wall seconds since the last step (0 before the start, at the end and while held)."""
+        if not self.started or self.done or self.held:
             return 0.0
         return self.clock() - self.last_progress
 

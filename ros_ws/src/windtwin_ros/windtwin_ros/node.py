@@ -13,7 +13,10 @@ for and the bonds it audits all come from the wiring table (`windtwin.cosim.wiri
 
 Life of a node: wait until every topic it publishes has its subscribers and every topic it
 waits for has its publisher (the start barrier), publish stamp 0, then at each step compute
-from the payloads of stamp t_k and publish t_{k+1} (`windtwin_ros.lockstep`). It stops after
+from the payloads of stamp t_k and publish t_{k+1} (`windtwin_ros.lockstep`). The turbine's
+pacer serves the control services (pause, resume, step, reset) and the others follow its
+commands (`windtwin_ros.control`); a node's runtime settings (`windtwin.cosim.runtime`) are
+ROS parameters applied at its next step. It stops after
 the last stamp, when an input is not finite (diagnostics ERROR naming topic and entry, exit
 status 3), or when an input has not come for `timeout_s` wall seconds (diagnostics STALE
 naming the topic and the node that should publish it, exit status 4).
@@ -42,6 +45,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
+from windtwin_ros import control
 from windtwin.cosim.codec import clock_payload
 from windtwin.cosim.diagnostics import ERROR, OK, STALE, WARN, diagnostics_payload, status
 from windtwin.cosim.wiring import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
@@ -136,6 +140,11 @@ class LockstepNode(Node):
         self._all_pubs = dict(self.pubs, **{DIAGNOSTICS_TOPIC: self.diag_pub})
         if self.clock_pub is not None:
             self._all_pubs[p["clock_topic"]] = self.clock_pub
+        self._setup_control(wiring, p, qos, extra)
+        self._setup_settings()
+        self.wanted_nodes = [name.strip() for name in str(p["wait_for_nodes"]).split(",") if name.strip()]
+        for topic in self.expected:
+            self.expected[topic] += len(self.wanted_nodes)
         self.diag_every = max(1, round(float(p["diagnostics_period_s"]) * 1e9 / twin.step_ns))
 
         self.future = Future()
@@ -180,6 +189,10 @@ class LockstepNode(Node):
                 missing.append(
                     f"{pub.topic_name} has {twin_seen}/{len(consumers)} twin and {side_seen}/{side_wanted} other subscribers"
                 )
+            names = {(info.node_namespace, info.node_name) for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
+            absent = [want for want in self.wanted_nodes if not _named(want, names)]
+            if absent:
+                missing.append(f"{pub.topic_name} has no subscriber named {', '.join(absent)}")
         for sub in self.subs:
             if sub.get_publisher_count() < 1:
                 missing.append(f"{sub.topic_name} has no publisher")
@@ -200,6 +213,8 @@ class LockstepNode(Node):
             if not pinned:
                 self._tampered(self.input_guards[topic])
                 return
+        if self.pacer is not None and self.start_paused:
+            self.pacer.pause()
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
@@ -216,7 +231,11 @@ class LockstepNode(Node):
 
     def _try_step(self) -> None:
         ls = self.lockstep
-        while not self.future.done() and ls.ready():
+        while not self.future.done():
+            if self.follower.queue:
+                self.follower.apply()
+            if not ls.ready():
+                break
             k = ls.k
             try:
                 out, due = ls.advance()
@@ -228,11 +247,15 @@ class LockstepNode(Node):
             if out:
                 self._publish(out, ls.k * ls.step_ns)
                 ls.mark_published(due)
+            self._announce_settings()
             if ls.done:
                 self._diagnostics(ls.n_steps * ls.step_ns, "finished")
                 self._end(self.exit_code)
             elif ls.k % self.diag_every == 0:
                 self._diagnostics(ls.k * ls.step_ns, "running")
+        if self.pacer is not None and ls.held and self._announced_hold != (ls.epoch, ls.k):
+            self._announced_hold = (ls.epoch, ls.k)
+            self._diagnostics(ls.stamp_ns, f"paused at t = {ls.stamp_ns / 1e9:.3f} s")
 
     def _publish(self, payloads: dict[str, bytes], stamp_ns: int) -> None:
         for topic, payload in payloads.items():
@@ -277,7 +300,7 @@ class LockstepNode(Node):
         # processes of a bring-up start over seconds on a loaded machine): within as many steps
         # as the graph has nodes, every node has passed its barrier, so the startup timeout
         # applies until then and the step timeout after.
-        limit = self.startup_timeout_s if ls.k < self.n_nodes else self.timeout_s
+        limit = self.startup_timeout_s if ls.k < self.n_nodes and ls.epoch == 0 else self.timeout_s
         if limit > 0 and ls.stalled_for() > limit:
             parts = []
             for topic in ls.missing():
@@ -349,6 +372,12 @@ class LockstepNode(Node):
             "lateness_p99_ms": round(stats.lateness_ms(99), 4),
             "pace": self.pace,
         }
+        if ls.epoch:
+            values["run"] = ls.epoch + 1
+        unit = getattr(self.stepper, "unit", None)
+        for name, value in getattr(unit, "values", {}).items():
+            if value != unit.default(name):
+                values[f"setting/{name}"] = value
         for name, residual in getattr(self.stepper, "energy_residuals", lambda: {})().items():
             values[f"energy_residual_j/{name}"] = repr(float(residual))
         missing = ls.missing() if ls.started and not ls.done else []
@@ -363,10 +392,131 @@ class LockstepNode(Node):
         self.diag_pub.publish(diagnostics_payload(stamp_ns, [status(self.get_fully_qualified_name(), level, message,
                                                                    values)]))
 
+    # -- control surface and runtime settings --------------------------------------------------
+    def _setup_control(self, wiring, p: dict, qos, extra: int) -> None:
+        """The pacer publishes commands on the control topic and serves the services; every other
+        node of the turbine follows the commands (`windtwin_ros.control`)."""
+        pacer = control.pacer_role(wiring)
+        offsets = control.hold_offsets(wiring, pacer)
+        self.follower = control.CommandFollower(self.lockstep, offsets[self.role], self._restart)
+        self.start_paused = bool(p["start_paused"])
+        self._announced_hold = None
+        self.pacer = None
+        if self.role != pacer:
+            guard = ProducerGuard(self._full(control.CONTROL_TOPIC), self.ns, (pacer, f"{pacer}_drive"), node=self)
+            events = SubscriptionEventCallbacks(matched=partial(self._on_matched, guard))
+            guard.subscription = self.create_subscription(message_class(DIAGNOSTIC_ARRAY), control.CONTROL_TOPIC,
+                                                          partial(self._on_command, guard), qos, raw=True,
+                                                          event_callbacks=events)
+            self.input_guards[control.CONTROL_TOPIC] = guard
+            self.subs.append(guard.subscription)
+            return
+        followers = tuple(n for n in wiring.node_names if n != self.role)
+        pub = self.create_publisher(message_class(DIAGNOSTIC_ARRAY), control.CONTROL_TOPIC, qos)
+        self._all_pubs[control.CONTROL_TOPIC] = pub
+        self.consumers[control.CONTROL_TOPIC] = followers
+        self.expected[control.CONTROL_TOPIC] = len(followers) + extra
+        fqn = self.get_fully_qualified_name()
+        self.pacer = control.Pacer(self.lockstep, self.follower,
+                                   lambda command: pub.publish(command.payload(fqn, self.lockstep.step_ns)),
+                                   max(offsets.values()), p["clock_topic"])
+        if not self.has_parameter(control.STEP_COUNT):
+            self.declare_parameter(control.STEP_COUNT, 1)
+        from std_srvs.srv import SetBool, Trigger
+
+        def trigger(action):
+            def serve(_request, response):
+                response.success, response.message = action()
+                self._try_step()
+                return response
+            return serve
+
+        def set_paused(request, response):
+            response.success, response.message = self.pacer.pause() if request.data else self.pacer.resume()
+            self._try_step()
+            return response
+
+        actions = {control.PAUSE: self.pacer.pause, control.RESUME: self.pacer.resume,
+                   control.RESET: self.pacer.reset, control.STATE: self.pacer.state,
+                   control.STEP: lambda: self.pacer.step(int(self.get_parameter(control.STEP_COUNT).value))}
+        self.services = [self.create_service(Trigger, f"{control.SERVICE_PREFIX}/{name}", trigger(action))
+                         for name, action in actions.items()]
+        self.services.append(self.create_service(SetBool, f"{control.SERVICE_PREFIX}/{control.SET_PAUSED}", set_paused))
+
+    def _on_command(self, guard: ProducerGuard, payload: bytes) -> None:
+        if not guard.admit():
+            self._tampered(guard)
+            return
+        self.follower.offer(control.Command.from_payload(payload))
+        self._try_step()
+
+    def _restart(self) -> None:
+        """Begin the next run (a reset): the unit from its spec, stamp 0, settings at their defaults."""
+        ls = self.lockstep
+        self._publish(ls.restart(), 0)
+        ls.mark_published(0.0)
+        unit = getattr(self.stepper, "unit", None)
+        defaults = [Parameter(name, value=unit.default(name)) for name in getattr(unit, "offered", {})]
+        if defaults:
+            self.set_parameters(defaults)
+        self._diagnostics(0, f"run {ls.epoch + 1} started (reset)")
+
+    def _setup_settings(self) -> None:
+        """The unit's runtime settings as ROS parameters, applied at the node's next step."""
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        unit = getattr(self.stepper, "unit", None)
+        offered = getattr(unit, "offered", {})
+        for name, setting in offered.items():
+            descriptor = ParameterDescriptor(description=f"{setting.description} ({setting.unit})".replace(" ()", ""),
+                                             dynamic_typing=True)
+            if not self.has_parameter(name):
+                self.declare_parameter(name, unit.default(name), descriptor)
+            value = self.get_parameter(name).value
+            if value != unit.default(name):
+                unit.request(name, value)  # given at the start: from the first step on
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        unit = getattr(self.stepper, "unit", None)
+        offered = getattr(unit, "offered", {})
+        checked = []
+        try:
+            for param in params:
+                if param.name in offered:
+                    checked.append((param.name, unit.check(param.name, param.value)))
+                elif param.name == control.STEP_COUNT and (not isinstance(param.value, int) or param.value < 1):
+                    raise InputError(control.STEP_COUNT, param.value, "a whole number of steps >= 1")
+        except InputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        for name, value in checked:
+            unit.request(name, value)
+        return SetParametersResult(successful=True)
+
+    def _announce_settings(self) -> None:
+        """A diagnostics status, stamped with the first stamp it affects, for each setting applied."""
+        applied = getattr(getattr(self.stepper, "unit", None), "applied", None)
+        while applied:
+            name, value, stamp = applied.pop(0)
+            message = f"{name} = {value} from t = {stamp / 1e9:.3f} s"
+            self.diag_pub.publish(diagnostics_payload(stamp, [status(
+                self.get_fully_qualified_name(), OK, message, {"event": "setting", name: value, "stamp_ns": stamp})]))
+
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until every subscriber acknowledged what this node published."""
         for pub in self._all_pubs.values():
             pub.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
+def _named(want: str, names: set[tuple[str, str]]) -> bool:
+    """A node of that name among (namespace, name) pairs: a full name (/ns/name) or a base name."""
+    for ns, name in names:
+        full = f"{ns.rstrip('/')}/{name}"
+        if want == full or want == name:
+            return True
+    return False
 
 
 def _nonfinite_entry(msg: dict) -> str:

@@ -28,6 +28,8 @@ NODE_DEFAULTS: dict[str, object] = {
     "timeout_s": 2.0,  # wall seconds without a step before the node reports a missing input and stops
     "startup_timeout_s": 60.0,  # wall seconds to wait for the graph (0: forever)
     "extra_subscribers": 0,  # subscribers besides the twin's own to wait for on each topic (a recorder)
+    "wait_for_nodes": "",  # comma-separated node names (full or base) that must subscribe to every topic of this node first
+    "start_paused": False,  # the pacer holds at stamp 0 until resumed or stepped (windtwin_ros.control)
     "supervised": False,  # a bring-up supervisor listens to the diagnostics (and the pacer's topic): wait for it
     "pacer": False,  # this node paces its turbine (the bring-up's supervisor follows its topic)
     "clock_topic": "",  # publish simulated time there at each step (one node of a bring-up: /clock); "" none

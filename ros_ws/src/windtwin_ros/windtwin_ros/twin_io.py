@@ -5,6 +5,10 @@ The offline master (`windtwin.cosim.master`) encodes and decodes with the twin's
 bytes. A node also audits the bonds the wiring table gives it (`Wiring.audited_by`): its own
 output on the effort side and, through its inputs, the other side's flow, the same pairs and
 values the master audits.
+
+The unit is held through `windtwin.cosim.runtime.ControlledUnit`, which takes the runtime
+settings the node exposes as ROS parameters (wind speed override, controller mode) and
+applies them at a step boundary; `restart()` rebuilds the unit from its spec (a reset).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from typing import Mapping
 import numpy as np
 
 from windtwin.cosim.bonds import BondAudit
+from windtwin.cosim.runtime import ControlledUnit
 
 
 class TwinStepper:
@@ -27,13 +32,22 @@ class TwinStepper:
         self.twin = twin
         self.node = node
         self.codec = twin.codec
-        self.unit = twin.units[node]
+        self.unit = ControlledUnit(twin.units[node], node)
         self.step_ns = int(twin.step_ns)
         self.topic = twin.wiring.topic_of(node).name
+        self._new_audits()
+        self.outputs: dict[str, np.ndarray] = {}
+
+    def _new_audits(self) -> None:
         h = self.step_ns * 1e-9
         self.audits = {bond.name: (BondAudit(bond, h), bond.effort[1], port)
-                       for bond, port in twin.wiring.audited_by(node)}
-        self.outputs: dict[str, np.ndarray] = {}
+                       for bond, port in self.twin.wiring.audited_by(self.node)}
+
+    def restart(self) -> None:
+        """Back to the plan's initial state: the unit rebuilt from its spec, settings at their
+        defaults, the bond audits from zero."""
+        self.unit = ControlledUnit(self.twin.plan.build(self.node), self.node)
+        self._new_audits()
 
     def _encode(self, stamp_ns: int) -> dict[str, bytes]:
         return {self.topic: self.codec.encode(self.node, self.outputs, stamp_ns)}
