@@ -12,6 +12,7 @@ import importlib
 import sys
 
 from windtwin.errors import InputError, RecordingError, SimulationError
+from windtwin.terminal import closed_pipe
 
 # Module name in windtwin.cli -> the sub-commands it registers (kept in one place so that
 # `windtwin --help` lists them in a stable order).
@@ -54,7 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in Python's flush at exit
+        return code
+    except BrokenPipeError:
+        return closed_pipe()
     except InputError as exc:
         print(f"windtwin {args.command}: error: {exc}", file=sys.stderr)
         return 2

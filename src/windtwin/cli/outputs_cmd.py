@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -59,12 +58,8 @@ def load(bag: str, namespace: str | None, channels: list[str] | None):
 
 
 def emit(text: str) -> None:
-    """Print to stdout; a closed pipe (`| head`) ends quietly."""
-    try:
-        print(text)
-        sys.stdout.flush()
-    except BrokenPipeError:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    """Print to stdout (a closed pipe, `| head`, ends quietly: windtwin.cli.main)."""
+    print(text)
 
 
 def run_export(args) -> int:

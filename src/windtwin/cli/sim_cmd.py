@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from windtwin.errors import InputError
+from windtwin.terminal import Progress, add_progress_arguments
 
 
 def _finite_positive(name: str, value: float) -> float:
@@ -31,8 +32,13 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, help="simulated seconds (overrides the config)")
     p.add_argument("--out", help="MCAP file to write (default: outputs.bag or bags/simulate.mcap)")
     p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN, stepped together into one bag")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--plots", help="folder for PNG plots of the run")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--start-epoch", metavar="TIME",
+                   help="log time of stamp 0 in the bag: seconds since 1970, ISO 8601 (2024-06-01T12:00:00Z) or "
+                        "now (overrides outputs.start_epoch; default: 0, log times = simulated time)")
+    p.add_argument("--quiet", action="store_true", help="no progress (same as --no-progress)")
+    add_progress_arguments(p)
     p.set_defaults(func=run_simulate)
 
     p = sub.add_parser("plot", help="PNG plots of windtwin bags (several: overlaid), with --psd their spectra")
@@ -48,6 +54,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=20.0)
     p.add_argument("--rates", default="20,50,100,200,500,1000", help="coupling rates in Hz, comma separated")
     p.add_argument("--json", action="store_true")
+    add_progress_arguments(p)
     p.set_defaults(func=run_study)
 
 
@@ -88,25 +95,30 @@ def run_simulate(args) -> int:
     from windtwin.cosim.runs import simulate_farm
 
     cfg = load_config(args.config, duration_s=args.duration, turbines=getattr(args, "turbines", None))
+    if args.start_epoch is not None:
+        from dataclasses import replace
+
+        from windtwin.cosim.config.sections import start_epoch_ns
+
+        cfg = replace(cfg, outputs=replace(cfg.outputs, start_epoch=start_epoch_ns(args.start_epoch, "--start-epoch")))
     out = args.out or cfg.outputs.bag or "bags/simulate.mcap"
-    last = [-1]
+    if Path(out).exists() and not args.overwrite:
+        raise InputError("--out" if args.out else "outputs.bag", str(out), "a file that does not exist yet (or --overwrite)")
+    bar = Progress("simulate", cfg.n_steps, enabled=False if args.quiet else args.progress)
 
     def progress(k, n):
-        if args.quiet or n <= 0:
-            return
-        pct = int(100 * k / n)
-        if pct >= last[0] + 10:
-            last[0] = pct
-            print(f"  {pct:3d} %  t = {k * cfg_step:.2f} s", file=sys.stderr)
+        bar.update(k, f"t = {k / cfg.rate_hz:.2f} s")
 
-    cfg_step = 1.0 / cfg.rate_hz
-    runs = simulate_farm(cfg, out, progress=progress, keep_history=False)
+    try:
+        runs = simulate_farm(cfg, out, progress=progress, keep_history=False, overwrite=args.overwrite)
+    finally:
+        bar.close()
     summaries = []
     for result, twin in runs:
         simulated = result.steps * twin.step_ns * 1e-9
         summaries.append({
             "namespace": twin.namespace,
-            "simulated_s": simulated,
+            "sim_time_s": simulated,
             "steps": result.steps,
             "wall_s": round(result.wall_s, 3),
             "real_time_factor": round(simulated / max(result.wall_s, 1e-9), 1),
@@ -155,7 +167,11 @@ def run_study(args) -> int:
     except ValueError:
         raise InputError("--rates", args.rates, "comma-separated rates in Hz") from None
     _finite_positive("--duration", args.duration)
-    rows = coupling_study(rates, args.duration)
+    bar = Progress("study", enabled=args.progress)
+    try:
+        rows = coupling_study(rates, args.duration, progress=bar)
+    finally:
+        bar.close()
     paths = write_study(rows, args.out)
     if args.json:
         print(json.dumps({"rows": rows, "files": [str(p) for p in paths]}, indent=2))

@@ -30,17 +30,34 @@ def master_diagnostics(stamp_ns: int, namespace: str, audits: dict, steps: int, 
     return diagnostics_payload(stamp_ns, [status(f"{namespace.rstrip('/')}/master", level, message, values)])
 
 
-def simulate(config, bag_path: str | Path | None, progress=None, keep_history: bool = True):
+class EpochWriter:
+    """A bag writer whose log and publish times start at `epoch_ns` (the run configuration's
+    `outputs.start_epoch`); the header stamps in the payloads stay simulated time."""
+
+    def __init__(self, writer, epoch_ns: int):
+        self.writer, self.epoch_ns = writer, int(epoch_ns)
+
+    def write(self, topic: str, payload: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        self.writer.write(topic, payload, log_time_ns + self.epoch_ns, publish + self.epoch_ns)
+
+    def __getattr__(self, name):
+        return getattr(self.writer, name)
+
+
+def simulate(config, bag_path: str | Path | None, progress=None, keep_history: bool = True,
+             overwrite: bool = False):
     """Run the offline twin of one turbine for the configured duration (the bag written if
     bag_path is given); returns (RunResult, Twin). See `simulate_farm` for several."""
-    return simulate_farm(config, bag_path, progress, keep_history)[0]
+    return simulate_farm(config, bag_path, progress, keep_history, overwrite)[0]
 
 
 def simulate_farm(config, bag_path: str | Path | None, progress=None,
-                  keep_history: bool = True) -> list[tuple[RunResult, object]]:
+                  keep_history: bool = True, overwrite: bool = False) -> list[tuple[RunResult, object]]:
     """Run every turbine of the configuration (`turbines:`, or the one) offline, stamp by stamp,
     into one bag: the same topics, bytes and diagnostics as the live twin. Plans come from the
     plan cache (`windtwin.cosim.plan.cached_plan`), so a farm of like turbines plans once.
+    An existing bag is replaced only with `overwrite`; log times start at `outputs.start_epoch`.
     Returns [(RunResult, Twin)] per turbine; a turbine that stops leaves the others running."""
     from windtwin.cosim.config import load_config
     from windtwin.cosim.master import run_farm
@@ -54,7 +71,9 @@ def simulate_farm(config, bag_path: str | Path | None, progress=None,
         from windtwin.bag.writer import BagWriter
 
         Path(bag_path).parent.mkdir(parents=True, exist_ok=True)
-        writer = BagWriter(str(bag_path))
+        writer = BagWriter(str(bag_path), overwrite=overwrite)
+        if config.outputs.start_epoch:
+            writer = EpochWriter(writer, config.outputs.start_epoch)
     first = twins[0]
     steps_per_s = max(1, round(1e9 / first.step_ns))
 
@@ -96,17 +115,21 @@ def simulate_farm(config, bag_path: str | Path | None, progress=None,
 # -- reading a bag back ---------------------------------------------------------------------
 def bag_series(path: str | Path, namespace: str | None = None) -> dict[str, np.ndarray]:
     """Time series of the contract topics in a windtwin bag (offline or recorded live)."""
-    from windtwin.bag.cdr import decode
+    from windtwin.bag.cdr import decode, stamp_ns
     from windtwin.bag.reader import read_messages
 
     rows: dict[str, list] = {}
+    epoch = None  # log time of simulated time 0 (a bag's start epoch, outputs.start_epoch)
     for topic, type_name, log_time, payload in read_messages(str(path)):
         ns, _, rel = topic.lstrip("/").partition("/")
         if namespace is not None and ns != namespace.strip("/"):
             continue
         if rel not in (WIND, AERO, ROTOR, DRIVETRAIN, TOWER, CONTROL, DIAGNOSTICS_TOPIC):
             continue
-        rows.setdefault(rel, []).append((log_time, decode(type_name, payload)))
+        msg = decode(type_name, payload)
+        if epoch is None and rel != DIAGNOSTICS_TOPIC:
+            epoch = log_time - stamp_ns(msg["header"]["stamp"])
+        rows.setdefault(rel, []).append((log_time - (epoch or 0), msg))
     out: dict[str, np.ndarray] = {}
 
     def js(rel, name, field):

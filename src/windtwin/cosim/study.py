@@ -45,7 +45,9 @@ def _series(outputs, node, port, twin):
     return outputs[node][port][:, 0]
 
 
-def coupling_study(rates: list[float], duration: float, config: dict | None = None) -> list[dict]:
+def coupling_study(rates: list[float], duration: float, config: dict | None = None, progress=None) -> list[dict]:
+    """One row per coupling rate (see the module docstring). progress: a `windtwin.progress.Progress`
+    told the co-simulation steps done over all rates (after the monolithic reference)."""
     base = dict(STUDY_CONFIG if config is None else config)
     base["duration_s"] = duration
     ref_twin = build_twin(load_config({**base, "rate_hz": min(rates)}))
@@ -54,11 +56,19 @@ def coupling_study(rates: list[float], duration: float, config: dict | None = No
     for rate in rates:
         if abs(rate * grid_dt - round(rate * grid_dt)) > 1e-9:
             raise InputError("--rates", rate, "rates that are multiples of 10 Hz")
+    if progress is not None:
+        progress.total = sum(int(round(rate * duration)) for rate in rates)
+        progress.update(0, "monolithic reference")
     _, _, ref = MonolithicTwin(ref_twin).run(duration, t_grid)
     rows = []
+    done = 0
     for rate in rates:
         twin = build_twin(load_config({**base, "rate_hz": rate}))
-        result = Master(twin).run(twin.n_steps)
+        def on_step(k, _audits, base_steps=done, label=f"at {rate:g} Hz"):
+            progress.update(base_steps + k, label)
+
+        result = Master(twin).run(twin.n_steps, on_step=on_step if progress is not None else None)
+        done += twin.n_steps
         index = np.round(t_grid * rate).astype(int)
         row = {"rate_hz": rate, "steps": result.steps, "wall_s": result.wall_s}
         for label, (node, port) in METRICS:

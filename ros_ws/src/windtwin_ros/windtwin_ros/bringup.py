@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
+from windtwin_ros.control import CONTROL_TOPIC, pacer_role
 from windtwin_ros.dds import PROFILE_VARIABLE
 from windtwin_ros.params import PLAN_ON_STDIN
 
@@ -62,6 +63,7 @@ class Summary:
     statuses: dict[str, dict] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
     phases: dict[str, float] = field(default_factory=dict)  # phase -> wall seconds after the start
+    resets: int = 0  # runs begun again by a reset (windtwin_ros.control); steps count the last run
 
     @property
     def sim_time_s(self) -> float:
@@ -95,6 +97,8 @@ class Summary:
             "(wind node; 0 when not paced)",
             f"bag {self.bag or '(not recorded)'}",
         ]
+        if self.resets:
+            lines.insert(2, f"reset {self.resets} time(s): the steps are those of the last run")
         lines += [f"problem: {p}" for p in self.problems]
         lines.append(f"exit status {self.exit_code}")
         return "\n".join(lines)
@@ -172,6 +176,7 @@ class _Supervisor:
         self.last_step: dict[str, float] = {}
         self.last_stamp: dict[str, int] = {ns: 0 for ns in paced}
         self.received = 0
+        self.resets = 0
         self.paced = paced
         self.created = time.perf_counter()
         self.unnamed = False  # a clock publisher whose node name the graph does not know yet
@@ -211,6 +216,9 @@ class _Supervisor:
         stamp = header_stamp_ns(payload)
         if ns not in self.first_step:
             self.first_step[ns] = now
+        elif stamp == 0:  # a reset: the run begins again (windtwin_ros.control)
+            self.resets += 1
+            self.last_stamp[ns] = 0
         self.last_step[ns] = now
         self.last_stamp[ns] = max(self.last_stamp[ns], stamp)
 
@@ -248,15 +256,50 @@ class _Supervisor:
 
 
 def _node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
-                   pacer: bool = False):
+                   pacer: bool = False, waits: "Waits | None" = None):
+    waits = waits or Waits()
     settings = {
         "pace": str(pace), "timeout_s": float(timeout_s), "startup_timeout_s": float(startup_timeout_s),
-        "extra_subscribers": 1 if recording else 0, "supervised": True, "pacer": bool(pacer),
-        "clock_topic": clock_topic, "twin_factory": twin_factory,
+        "extra_subscribers": (1 if recording else 0) + waits.subscribers, "supervised": True, "pacer": bool(pacer),
+        "clock_topic": clock_topic, "twin_factory": twin_factory, "wait_for_nodes": ",".join(waits.nodes),
+        "start_paused": bool(pacer and waits.paused),
     }
     if use_sim_time:
         settings["use_sim_time"] = True
     return settings
+
+
+@dataclass(frozen=True)
+class Waits:
+    """What the first step waits for besides the twin: `subscribers` more on every topic the twin
+    publishes, the `nodes` named (each subscribed to every one of them), and `paused`: the run
+    starts held at stamp 0 until resumed or stepped (`windtwin_ros.control`)."""
+
+    subscribers: int = 0
+    nodes: tuple[str, ...] = ()
+    paused: bool = False
+
+    def __post_init__(self):
+        if isinstance(self.subscribers, bool) or not isinstance(self.subscribers, int) or self.subscribers < 0:
+            raise InputError("--wait-for-subscribers", self.subscribers, "a whole number >= 0")
+        for name in self.nodes:
+            if not name or "," in name or " " in name:
+                raise InputError("--wait-for-node", name, "a node name (/ns/name or name)")
+
+
+def drive_sources(drive: dict[str, str]) -> tuple[dict[str, str], dict[str, str]]:
+    """(roles played from bags, roles driven by live topics) of a `drive` mapping: a source is a
+    bag (an existing file or a name ending in .mcap) or else a fully qualified topic name."""
+    bags, topics = {}, {}
+    for role, source in drive.items():
+        source = str(source)
+        if source.endswith(".mcap") or Path(source).is_file():
+            bags[role] = source
+        elif source.startswith("/") and " " not in source:
+            topics[role] = source
+        else:
+            raise InputError(f"--drive {role}", source, "a bag (FILE.mcap) or a fully qualified topic (/mast/wind)")
+    return bags, topics
 
 
 EXIT_REFUSED, EXIT_RECORDING = 2, 6
@@ -270,13 +313,18 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         pace="max", record: str | None = None, turbines: int | None = None, domain_id: int | None = None,
         timeout_s: float = 2.0, startup_timeout_s: float = 60.0, twin_factory: str = "",
         drive: dict[str, str] | None = None, overwrite: bool = False, use_sim_time: bool = False,
-        clock_topic: str = CLOCK_TOPIC, echo=print) -> Summary:
+        clock_topic: str = CLOCK_TOPIC, waits: Waits | None = None, start_epoch: int | None = None,
+        progress=None, echo=print) -> Summary:
     """Bring the twin up, run it to the end (or a fault, or SIGINT), stop it; returns the Summary.
 
     config: a YAML path, a mapping, a RunConfig or None (the embedded default); see `plan_turbines`.
     record: the bag to record (default: the configuration's `outputs.bag`; none if that is null).
-    drive: {role: bag path} roles played from a bag instead of simulated (`windtwin replay --drive`).
+    drive: {role: source} roles not simulated: played from a bag (`windtwin replay --drive`) or fed
+    by a live topic (`windtwin up --drive wind:=/mast/wind`, `windtwin_ros.live`); see `drive_sources`.
     clock_topic: where the first turbine's pacing node publishes simulated time ("" for none).
+    waits: what the first step waits for besides the twin (`Waits`: subscribers, named nodes, paused).
+    start_epoch: log time of stamp 0 in the recording, ns since 1970 (default: the configuration's
+    `outputs.start_epoch`, else 0). progress: a `windtwin.progress.Progress` told the steps done.
     Exit status (Summary.exit_code): 0 done, 2 refused (the domain already has another clock or
     this twin), 3 an input rejected, 4 a node missing or stalled, 5 tampered with (a foreign
     publisher on a twin topic), 6 recording failed (disk full, file too large), 130 interrupted.
@@ -291,9 +339,13 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         raise InputError("--layout", layout, " or ".join(LAYOUTS))
     parse_pace(pace)
     drive = dict(drive or {})
+    drive_bags, drive_topics = drive_sources(drive)
+    waits = waits or Waits()
     bring = plan_turbines(config, namespace=namespace, turbines=turbines, duration=duration, record=record,
                           overwrite=overwrite, twin_factory=twin_factory)
     record, namespaces = bring.record, bring.namespaces
+    if start_epoch is None:
+        start_epoch = bring.turbines[0].outputs.start_epoch or 0
     env = ros_env(domain_id)
 
     t_start = time.perf_counter()
@@ -306,7 +358,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     phases.mark("planned", f"{len(turbine_plans)} turbine(s)")
     step_ns, total = turbine_plans[0][1].step_ns, turbine_plans[0][1].n_steps  # one clock (the config checks)
     summary = Summary(layout, namespaces, step_ns, total, bag=record)
-    pacers = {ns: _pacer(plan.wiring_table()) for ns, plan in turbine_plans}
+    pacers = {ns: pacer_role(plan.wiring_table()) for ns, plan in turbine_plans}
     clock_owner = absolute(namespaces[0], pacers[namespaces[0]] + ("_drive" if pacers[namespaces[0]] in drive else ""))
 
     context = rclpy.Context()
@@ -337,8 +389,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     topics[absolute(ns, topic.name)] = topic.type
                     producers[absolute(ns, topic.name)] = (ns, (topic.producer, f"{topic.producer}_drive"))
                 topics[absolute(ns, DIAGNOSTICS_TOPIC)] = DIAGNOSTIC_ARRAY
+                topics[absolute(ns, CONTROL_TOPIC)] = DIAGNOSTIC_ARRAY
+                producers[absolute(ns, CONTROL_TOPIC)] = (ns, (pacers[ns], f"{pacers[ns]}_drive"))
             recorder = Recorder(record, topics, overwrite=overwrite, context=context, producers=producers,
-                                log_problems=False)
+                                log_problems=False, start_epoch_ns=start_epoch)
             executor.add_node(recorder)
 
         expected_nodes = []
@@ -352,7 +406,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 pacer = role == pacers[ns]
                 settings = _node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
                                           bool(record), clock_topic if index == 0 and pacer else "", twin_factory,
-                                          use_sim_time, pacer=pacer)
+                                          use_sim_time, pacer=pacer, waits=waits)
                 expected_nodes.append(absolute(ns, f"{role}_drive" if role in drive else role))
                 if layout == "processes" and role not in drive:
                     plan_bytes = plan_bytes or plan.to_bytes()
@@ -360,7 +414,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     continue
                 if twin is None:
                     twin = plan.twin()
-                local_nodes.append(_local_node(role, ns, twin, settings, drive.get(role), context))
+                local_nodes.append(_local_node(role, ns, twin, settings, drive_bags.get(role), context,
+                                               drive_topics.get(role)))
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         for node in local_nodes:
             executor.add_node(node)
@@ -394,6 +449,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 break
             executor.spin_once(timeout_sec=0.02)
             t_sim = supervisor.steps_stamp / 1e9
+            if progress is not None and "running" in phases.times:
+                progress.update(supervisor.steps_stamp // step_ns)
             for name, proc in children.items():
                 if name not in codes and proc.poll() is not None:
                     codes[name] = proc.returncode
@@ -437,6 +494,9 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 if key.startswith("energy_residual_j/"):
                     summary.residuals[f"{status['name'].rsplit('/', 1)[0]}/{key.split('/', 1)[1]}"] = float(value)
         summary.steps = supervisor.steps_stamp // step_ns
+        summary.resets = supervisor.resets
+        if progress is not None:
+            progress.close()
         if recorder is not None:
             summary.recorded = dict(recorder.counts)
             summary.problems += [f"recorder: not recorded: {t}" for t in recorder.tampered]
@@ -534,14 +594,6 @@ def _plan(cfg: dict, twin_factory: str):
     return cached_plan(cfg)
 
 
-def _pacer(wiring) -> str:
-    """The node that paces a turbine: the first without inputs (the wind), else the first."""
-    for name in wiring.node_names:
-        if not wiring.inputs_of(name):
-            return name
-    return wiring.node_names[0]
-
-
 class _Phases:
     """Prints the bring-up's phases as they happen: planned, spawned, discovered, running."""
 
@@ -577,7 +629,7 @@ class _Phases:
             self.mark("discovered", f"{len(expected)} twin nodes in the graph")
 
 
-def _local_node(role, ns, twin, settings, drive_bag, context):
+def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
     from windtwin_ros.node import LockstepNode
 
     stepper = None
@@ -586,6 +638,11 @@ def _local_node(role, ns, twin, settings, drive_bag, context):
         from windtwin_ros.replay import BagStepper
 
         stepper = BagStepper(twin, role, drive_bag, ns)
+        name = f"{role}_drive"
+    elif drive_topic:
+        from windtwin_ros.live import LiveStepper
+
+        stepper = LiveStepper(twin, role, drive_topic)
         name = f"{role}_drive"
     settings = dict(settings, role=role)
     return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context)

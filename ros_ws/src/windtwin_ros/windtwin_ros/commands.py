@@ -171,7 +171,13 @@ def script_main(prog: str, description: str, add_arguments: Callable[[argparse.A
         from rclpy.utilities import remove_ros_args
 
         args = parser.parse_args(remove_ros_args(sys.argv if argv is None else [prog, *argv])[1:])
-        return int(run(args) or 0)
+        code = int(run(args) or 0)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        from windtwin.terminal import closed_pipe
+
+        return closed_pipe()
     except InputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

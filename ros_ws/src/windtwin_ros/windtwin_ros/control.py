@@ -244,3 +244,52 @@ class Pacer:
         message = f"reset at {self._where()}: run {ls.epoch + 2} from t = 0" + (" (paused)" if paused else "")
         self._send(Command(RESET, ls.epoch, hold, paused, self.log_offset_ns, self.clock_topic))
         return True, message
+
+
+class RunOffsets:
+    """Log-time offsets of the runs of a recording, so that log times keep growing over resets.
+
+    Each topic's runs are counted from its own stream as the lockstep counts them (the n-th
+    stamp 0 opens run n); run n of a turbine starts at the `log_offset_ns` its pacer put in
+    the n-th reset command on `{ns}/twin/control` (the clock topic follows the turbine whose
+    commands name it). A message of a run whose offset is not known yet waits for it.
+    """
+
+    def __init__(self):
+        self.offsets: dict[str, list[int]] = {}  # namespace -> offset of run 0, 1, ...
+        self.clock_owner: dict[str, str] = {}  # clock topic -> namespace
+        self._zeros: dict[str, int] = {}
+
+    @staticmethod
+    def control_namespace(topic: str) -> str | None:
+        """The namespace of a control topic ('/wt1' for '/wt1/twin/control'), else None."""
+        suffix = "/" + CONTROL_TOPIC
+        return (topic[: -len(suffix)] or "/") if topic.endswith(suffix) else None
+
+    def note(self, topic: str, command: Command) -> None:
+        """A command seen on control topic `topic`."""
+        ns = self.control_namespace(topic)
+        table = self.offsets.setdefault(ns, [0])
+        if command.clock_topic:
+            self.clock_owner[command.clock_topic] = ns
+        if command.kind == RESET and len(table) == command.epoch + 1:
+            table.append(command.log_offset_ns)
+
+    def run_of(self, topic: str, stamp_ns: int) -> int:
+        """The run of a stamped message (call once per message, in arrival order)."""
+        zeros = self._zeros.get(topic, 0)
+        if stamp_ns == 0:
+            self._zeros[topic] = zeros + 1
+            return zeros
+        return max(zeros - 1, 0)
+
+    def offset(self, topic: str, run: int) -> int | None:
+        """Log-time offset of run `run` of `topic` (None: its reset command has not come yet)."""
+        if run == 0:
+            return 0
+        ns = self.clock_owner.get(topic)
+        if ns is None:
+            owners = [n for n in self.offsets if topic.startswith(n.rstrip("/") + "/")]
+            ns = max(owners, key=len) if owners else None
+        table = self.offsets.get(ns, [0])
+        return table[run] if run < len(table) else None

@@ -140,6 +140,7 @@ class LockstepNode(Node):
         self._all_pubs = dict(self.pubs, **{DIAGNOSTICS_TOPIC: self.diag_pub})
         if self.clock_pub is not None:
             self._all_pubs[p["clock_topic"]] = self.clock_pub
+        self._setup_source()
         self._setup_control(wiring, p, qos, extra)
         self._setup_settings()
         self.wanted_nodes = [name.strip() for name in str(p["wait_for_nodes"]).split(",") if name.strip()]
@@ -196,6 +197,8 @@ class LockstepNode(Node):
         for sub in self.subs:
             if sub.get_publisher_count() < 1:
                 missing.append(f"{sub.topic_name} has no publisher")
+        if self.source_sub is not None and not self.stepper.available(0):
+            missing.append(f"no sample on {self.source_sub.topic_name} yet")
         return missing
 
     def _check_barrier(self) -> None:
@@ -304,8 +307,8 @@ class LockstepNode(Node):
         if limit > 0 and ls.stalled_for() > limit:
             parts = []
             for topic in ls.missing():
-                node = self.producers.get(topic, "?")
-                parts.append(f"{self._full(topic)} from node {self._full(node)}")
+                node = self.producers.get(topic)
+                parts.append(f"{self._full(topic)} from node {self._full(node)}" if node else f"{topic} (live source)")
             self._fail(STALE, EXIT_STALL, f"no input for {ls.stalled_for():.1f} s at t = {ls.stamp_ns / 1e9:.3f} s: "
                        f"missing {', '.join(parts)}")
 
@@ -383,7 +386,8 @@ class LockstepNode(Node):
         missing = ls.missing() if ls.started and not ls.done else []
         if self.level == STALE and missing:
             values["missing_topics"] = ",".join(self._full(t) for t in missing)
-            values["missing_nodes"] = ",".join(self._full(self.producers.get(t, "?")) for t in missing)
+            values["missing_nodes"] = ",".join(self._full(self.producers[t]) if t in self.producers else "live source"
+                                               for t in missing)
         if ls.rejected:
             values["rejected"] = "; ".join(ls.rejected[-3:])
         if self.intruders:
@@ -391,6 +395,28 @@ class LockstepNode(Node):
         level = self.level if self.level != OK else (WARN if ls.rejected else OK)
         self.diag_pub.publish(diagnostics_payload(stamp_ns, [status(self.get_fully_qualified_name(), level, message,
                                                                    values)]))
+
+    # -- a live source (windtwin_ros.live) --------------------------------------------------------
+    def _setup_source(self) -> None:
+        """A stepper fed by a live topic (`source`) gets its samples through a best-effort
+        subscription; each sample may let a waiting step go."""
+        self.source_sub = None
+        source = getattr(self.stepper, "source", None)
+        if source is None or not hasattr(self.stepper, "offer"):
+            return
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.source_sub = self.create_subscription(message_class(self.stepper.type), source, self._on_sample, qos,
+                                                   raw=True)
+
+    def _on_sample(self, payload: bytes) -> None:
+        self.stepper.offer(payload)
+        if self.stepper.rejected:
+            self.lockstep.rejected += self.stepper.rejected
+            self.stepper.rejected.clear()
+        if self.lockstep.started:
+            self._try_step()
 
     # -- control surface and runtime settings --------------------------------------------------
     def _setup_control(self, wiring, p: dict, qos, extra: int) -> None:
@@ -439,9 +465,9 @@ class LockstepNode(Node):
         actions = {control.PAUSE: self.pacer.pause, control.RESUME: self.pacer.resume,
                    control.RESET: self.pacer.reset, control.STATE: self.pacer.state,
                    control.STEP: lambda: self.pacer.step(int(self.get_parameter(control.STEP_COUNT).value))}
-        self.services = [self.create_service(Trigger, f"{control.SERVICE_PREFIX}/{name}", trigger(action))
+        self._control_services = [self.create_service(Trigger, f"{control.SERVICE_PREFIX}/{name}", trigger(action))
                          for name, action in actions.items()]
-        self.services.append(self.create_service(SetBool, f"{control.SERVICE_PREFIX}/{control.SET_PAUSED}", set_paused))
+        self._control_services.append(self.create_service(SetBool, f"{control.SERVICE_PREFIX}/{control.SET_PAUSED}", set_paused))
 
     def _on_command(self, guard: ProducerGuard, payload: bytes) -> None:
         if not guard.admit():

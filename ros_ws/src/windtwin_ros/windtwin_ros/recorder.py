@@ -9,7 +9,10 @@ so a twin topic loses nothing), with the twin's deep queue.
 Log time: with `sim_time` (the default for the twin), the message's own stamp for the twin's
 stamped topics and /clock, the last simulated time seen for anything else (diagnostics), so a
 live recording orders and digests like the offline `windtwin simulate` bag; without it, the
-wall-clock receive time. Publish time is always the wall-clock receive time.
+wall-clock receive time. Publish time is always the wall-clock receive time. A start epoch
+(`start_epoch_ns`, the run configuration's `outputs.start_epoch`) is added to every simulated
+log time; after a reset of the twin (`windtwin_ros.control`) the new run's log times continue
+after the old run's (`RunOffsets`), while the header stamps begin again at 0.
 
 Crash safety: chunks are written at least every `flush_wall_s` wall seconds (1 s default), so
 a recorder killed with SIGKILL loses at most that much; `windtwin bag-repair` turns the
@@ -32,6 +35,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPo
 from windtwin.cosim.wiring import CLOCK
 from windtwin.errors import InputError, RecordingError
 from windtwin.bag.cdr import header_stamp_ns
+from windtwin_ros.control import Command, RunOffsets
 from windtwin_ros.guard import ProducerGuard
 from windtwin_ros.qos import message_class, qos_to_dict, twin_qos
 
@@ -53,7 +57,7 @@ class Recorder(Node):
                  discover: bool = False, wanted: list[str] | None = None, flush_wall_s: float = 1.0,
                  overwrite: bool = False, qos_depth: int = 1000, context=None, node_name: str = "windtwin_recorder",
                  namespace: str | None = None, producers: dict[str, tuple[str, tuple[str, ...]]] | None = None,
-                 log_problems: bool = True):
+                 log_problems: bool = True, start_epoch_ns: int = 0):
         from windtwin.bag.writer import BagWriter
 
         super().__init__(node_name, namespace=namespace, context=context)
@@ -64,7 +68,10 @@ class Recorder(Node):
         self.counts: dict[str, int] = {}
         self.failure = ""  # what stopped the recording (disk full, file-size limit), once it stopped
         self.last_stamp: dict[str, int] = {}
-        self.sim_now = 0
+        self.start_epoch_ns = int(start_epoch_ns or 0)
+        self.sim_now = self.start_epoch_ns
+        self.runs = RunOffsets()
+        self.waiting: dict[str, list] = {}  # topic -> messages of a run whose log-time offset is not known yet
         self.subs = {}
         self.wanted = set(wanted or [])
         # twin topics: only their producer's messages are recorded (windtwin_ros.guard)
@@ -132,18 +139,38 @@ class Recorder(Node):
         self._write(topic, stamped, payload, time.time_ns())
 
     def _write(self, topic: str, stamped: bool, payload: bytes, wall: int) -> None:
-        if self.sim_time:
-            if stamped:
-                try:
-                    stamp = header_stamp_ns(payload)
-                except ValueError:
-                    stamp = self.sim_now
-                self.last_stamp[topic] = stamp
-                self.sim_now = max(self.sim_now, stamp)
-            else:
-                stamp = self.sim_now
-        else:
-            stamp = wall
+        if self.sim_time and stamped:
+            try:
+                stamp = header_stamp_ns(payload)
+            except ValueError:
+                stamp = None
+            if stamp is not None:
+                run = self.runs.run_of(topic, stamp)
+                if self.waiting.get(topic) or self.runs.offset(topic, run) is None:
+                    self.waiting.setdefault(topic, []).append((run, stamp, payload, wall))
+                    return
+                self._write_at(topic, payload, stamp + self.runs.offset(topic, run) + self.start_epoch_ns, wall,
+                               stamp)
+                return
+        if self.sim_time and RunOffsets.control_namespace(topic) is not None:
+            self._note_command(topic, payload)
+        self._write_at(topic, payload, self.sim_now if self.sim_time else wall, wall)
+
+    def _note_command(self, topic: str, payload: bytes) -> None:
+        """A control command: note its run offsets and write what waited for them."""
+        try:
+            self.runs.note(topic, Command.from_payload(payload))
+        except (InputError, KeyError, ValueError, IndexError):
+            return  # not a command of the twin's: recorded, not used
+        for name, queue in self.waiting.items():
+            while queue and self.runs.offset(name, queue[0][0]) is not None:
+                run, stamp, data, wall = queue.pop(0)
+                self._write_at(name, data, stamp + self.runs.offset(name, run) + self.start_epoch_ns, wall, stamp)
+
+    def _write_at(self, topic: str, payload: bytes, stamp: int, wall: int, header_stamp: int | None = None) -> None:
+        if header_stamp is not None:
+            self.last_stamp[topic] = header_stamp
+            self.sim_now = max(self.sim_now, stamp)
         if self.failure:
             return
         try:
@@ -204,6 +231,11 @@ class Recorder(Node):
     def close(self) -> str:
         """Finish the bag; returns '' or the line that says what happened to it."""
         self.release_held()
+        after = self.sim_now  # a reset command never came: those runs go after all that was written
+        for name, queue in self.waiting.items():
+            for run, stamp, data, wall in queue:
+                self._write_at(name, data, stamp + after, wall, stamp)
+            queue.clear()
         if self.writer.closed:
             return self.failure
         try:

@@ -8,10 +8,11 @@ file's folder.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from windtwin.cosim.config.fields import (Section, Source, flag, frozen, number, path_or_none, plain,
+from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, flag, frozen, number, path_or_none, plain,
                                           setting, text)
 from windtwin.errors import InputError
 
@@ -96,12 +97,55 @@ class InitialSection(Section):
     trim: bool = setting(True, flag)  # the steady operating point at the initial wind speed
 
 
+def start_epoch_ns(value, key: str = "start_epoch", source: Source = Source()) -> int | None:
+    """A bag's start epoch as integer nanoseconds since 1970-01-01 UTC, or None.
+
+    Given as seconds since 1970-01-01 UTC (a number), as an ISO 8601 date and time
+    ("2024-06-01T12:00:00Z"; UTC unless it names an offset) or as "now" (the wall clock)."""
+    import datetime as dt
+    import time
+    from decimal import Decimal, InvalidOperation
+
+    expected = "seconds since 1970-01-01 UTC, an ISO 8601 date and time (2024-06-01T12:00:00Z) or now"
+    if value is None:
+        return None
+    if isinstance(value, str):
+        text = value.strip()
+        if text == "now":
+            return time.time_ns()
+        try:
+            seconds = Decimal(text)  # exact: "1717243200.000000001" keeps its nanosecond
+        except InvalidOperation:
+            try:
+                value = dt.datetime.fromisoformat(text.replace("Z", "+00:00"))
+            except ValueError:
+                raise source.error(key, text, expected) from None
+        else:
+            if not seconds.is_finite() or seconds < 0:
+                raise source.error(key, text, expected)
+            return int(seconds * NS_PER_S)
+    if isinstance(value, dt.datetime):
+        stamp = value if value.tzinfo else value.replace(tzinfo=dt.timezone.utc)
+        return (int(stamp.timestamp()) * NS_PER_S) + stamp.microsecond * 1000
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise source.error(key, value, expected)
+    return int(round(float(value) * 1e9)) if isinstance(value, float) else int(value) * NS_PER_S
+
+
 @dataclass(frozen=True)
 class OutputsSection(Section):
     """`outputs:` where a run writes (null: the command's default or nothing)."""
 
     bag: str | None = setting(None, path_or_none)  # MCAP written by simulate, recorded by up and main
     plots: str | None = setting(None, path_or_none)  # folder for PNG plots (simulate, main)
+    # log time of stamp 0 in a bag, ns since 1970 (null: 0, log times = simulated time); header stamps stay simulated
+    start_epoch: int | None = setting(None, start_epoch_ns)
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        if self.start_epoch is not None:  # exact decimal seconds, read back to the same nanosecond
+            out["start_epoch"] = f"{self.start_epoch // NS_PER_S}.{self.start_epoch % NS_PER_S:09d}"
+        return out
 
 
 def turbine_name(value, key, source):
