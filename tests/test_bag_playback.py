@@ -69,6 +69,34 @@ def test_player_loops_until_stopped(bag_path):
     assert report.published == 15 and report.stopped
 
 
+def test_player_waits_its_delay_before_each_pass(bag_path):
+    fake = FakeClock()
+    sent = []
+    player = Player(bag_path, topics=["/clock"], loop=True)
+    player.play(lambda *m: sent.append(fake.now), clock=fake.clock, sleep=fake.sleep, delay_s=0.5,
+                should_stop=lambda: len(sent) >= 12)
+    assert round(sent[0] - 50.0, 9) == 0.5  # the first message after the delay
+    assert round(sent[11] - sent[10], 9) == 0.5  # and the next pass after another one (ros2 bag play --delay)
+    with pytest.raises(InputError, match="delay"):
+        player.play(lambda *m: None, delay_s=-1.0)
+
+
+@pytest.mark.parametrize("rate,hz", [(1.0, 40.0), (2.0, 25.0), (0.5, 100.0)])
+def test_player_clock_ticks_at_its_own_rate_with_the_playback_time(bag_path, rate, hz):
+    fake = FakeClock()
+    ticks, sent = [], []
+    player = Player(bag_path, topics=["/wt1/wind/inflow"], rate=rate)
+    player.play(lambda *m: sent.append(fake.now), clock=fake.clock, sleep=fake.sleep, clock_hz=hz,
+                on_clock=lambda t: ticks.append((fake.now, t)))
+    # one tick per 1/hz wall seconds from the start to the last message (1 s of bag time / rate)
+    wall = 1.0 / rate
+    assert len(ticks) == int(round(wall * hz)) + 1
+    for j, (now, t) in enumerate(ticks):
+        assert now - 50.0 == pytest.approx(j / hz, abs=1e-9)
+        assert t == 1_000_000_000 + round(j / hz * rate * 1e9)  # the bag time of that moment
+    assert len(sent) == 11
+
+
 def test_player_stops_while_waiting_for_a_distant_message(bag_path):
     fake = FakeClock()
     sent = []

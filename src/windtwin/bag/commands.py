@@ -40,8 +40,29 @@ def _repair(args: argparse.Namespace) -> int:
     return 0
 
 
+def bag_after_topics(args: argparse.Namespace, lists: tuple[str, ...] = ("topics", "drive")) -> str:
+    """`args.bag`, also when it was written after `--topics A B` (or `--drive ...`), which takes
+    every word after it: a last item that is a bag (ends in .mcap or is a file) is the bag."""
+    from pathlib import Path
+
+    from windtwin.errors import InputError
+
+    for name in lists:
+        items = list(getattr(args, name, None) or [])
+        last = items[-1] if items else ""
+        if last and ":=" not in last and (last.endswith(".mcap") or Path(last).is_file()):
+            if args.bag is not None:
+                raise InputError("bag", last, f"one bag (also given: {args.bag})")
+            args.bag = items.pop()
+            setattr(args, name, items)
+    if args.bag is None:
+        raise InputError("bag", None, "the path of an .mcap file")
+    return args.bag
+
+
 def _digest(args: argparse.Namespace) -> int:
-    print(payload_digest(args.bag, topics=args.topics or None, time=args.time))
+    bag = bag_after_topics(args)
+    print(payload_digest(bag, topics=args.topics or None, time=args.time))
     return 0
 
 
@@ -65,7 +86,7 @@ def register(subparsers, names: tuple[str, ...] = COMMANDS) -> None:
     if "bag-digest" in names:
         parser = subparsers.add_parser(
             "bag-digest", help="sha256 of the ordered (topic, time, payload) stream of a bag")
-        parser.add_argument("bag", help="path of the .mcap file")
+        parser.add_argument("bag", nargs="?", help="path of the .mcap file (it may follow --topics)")
         parser.add_argument("--topics", nargs="*", help="only these topics")
         parser.add_argument("--time", default="log", choices=("log", "publish"),
                             help="the time that orders the stream")

@@ -5,7 +5,9 @@ log_time_ns)` for each message when it is due, the way `ros2 bag play` paces a b
 scaled by `rate` (`--rate`), from `start_offset_s` seconds after the bag's start
 (`--start-offset`), measured from the moment `play` starts; `loop` starts over at the end
 (`--loop`), `topics` selects what is played (`--topics`, default all) and `exclude` leaves
-topics out (`--exclude-topics`). The replay node
+topics out (`--exclude-topics`); `delay_s` waits before each pass (`--delay`) and, with
+`clock_hz`, `on_clock(bag_time_ns)` is called at that wall-clock rate with the playback's
+present time (`--clock HZ`: a /clock like `ros2 bag play --clock`, not one per message). The replay node
 (`windtwin_ros.replay`) only supplies `publish` (rclpy publishers taking the raw CDR bytes)
 and the QoS of each publisher, which `recorded_qos` reads back from the channel metadata the
 way rosbag2 does (if all recorded publishers of a topic offered the same profile, that one;
@@ -102,34 +104,71 @@ class Player:
     def play(self, publish: Callable[[str, str, bytes, int], None],
              clock: Callable[[], float] = time.monotonic,
              sleep: Callable[[float], None] = time.sleep,
-             should_stop: Callable[[], bool] = lambda: False) -> PlaybackReport:
-        """Publish every due message (over and over with `loop`) until done or `should_stop()`."""
+             should_stop: Callable[[], bool] = lambda: False, delay_s: float = 0.0,
+             clock_hz: float = 0.0, on_clock: Callable[[int], None] | None = None,
+             on_message: Callable[[int, int], None] | None = None) -> PlaybackReport:
+        """Publish every due message (over and over with `loop`) until done or `should_stop()`.
+
+        on_message(published, log_time_ns) follows each message (a progress line)."""
+        if not delay_s >= 0:
+            raise InputError("delay", delay_s, "a time >= 0 s")
+        if not clock_hz >= 0:
+            raise InputError("clock", clock_hz, "a /clock rate > 0 Hz")
         begin = clock()
         published, worst = 0, 0.0
+        first = self.info.start_ns + self.start_offset_ns
         while True:
+            if delay_s > 0 and _wait_until(clock() + delay_s, clock, sleep, should_stop) is None:
+                return PlaybackReport(published, clock() - begin, worst, stopped=True)
             start, in_pass = clock(), 0
+            ticks = _Ticks(on_clock, clock_hz, start, first, self.rate) if on_clock and clock_hz > 0 else None
             for due, message in self.schedule():
-                lateness = _wait_until(start + due, clock, sleep, should_stop)
+                lateness = _wait_until(start + due, clock, sleep, should_stop, ticks)
                 if lateness is None:
                     return PlaybackReport(published, clock() - begin, worst, stopped=True)
                 worst = max(worst, lateness)
                 publish(message.topic, message.type_name, message.payload, message.log_time_ns)
                 published += 1
                 in_pass += 1
+                if on_message is not None:
+                    on_message(published, message.log_time_ns)
             if not (self.loop and in_pass):
                 return PlaybackReport(published, clock() - begin, worst)
 
 
-def _wait_until(deadline: float, clock, sleep, should_stop) -> float | None:
-    """Sleep until `deadline` in slices of at most POLL_S; seconds late, or None if stopped."""
+class _Ticks:
+    """The playback's present time, `on_clock(ns)` at `hz` wall-clock ticks from `start`."""
+
+    def __init__(self, on_clock, hz: float, start: float, first_ns: int, rate: float):
+        self.on_clock, self.period, self.start, self.first_ns, self.rate = on_clock, 1.0 / hz, start, first_ns, rate
+        self.count = 0
+
+    def due(self) -> float:
+        return self.start + self.count * self.period
+
+    def fire(self, now: float) -> None:
+        while self.due() <= now:
+            self.on_clock(self.first_ns + int(round(self.count * self.period * self.rate * 1e9)))
+            self.count += 1
+
+
+def _wait_until(deadline: float, clock, sleep, should_stop, ticks: _Ticks | None = None) -> float | None:
+    """Sleep until `deadline` in slices of at most POLL_S (and no later than the next clock tick,
+    firing the ticks that fall due); seconds late, or None if stopped."""
     while True:
         if should_stop():
             return None
-        left = deadline - clock()
+        now = clock()
+        if ticks is not None:
+            ticks.fire(now)
+        left = deadline - now
         if left <= 0:
             return -left
-        if left > POLL_S:
-            sleep(POLL_S)
+        wait = min(left, POLL_S, (ticks.due() - now) if ticks is not None else POLL_S)
+        if wait < left:
+            sleep(max(wait, 0.0))
             continue
         sleep(left)
+        if ticks is not None:
+            ticks.fire(clock())
         return None if should_stop() else 0.0

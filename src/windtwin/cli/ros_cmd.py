@@ -14,6 +14,7 @@ import argparse
 from types import ModuleType
 
 from windtwin.errors import InputError
+from windtwin.terminal import add_progress_arguments
 
 
 def register(sub) -> None:
@@ -83,18 +84,44 @@ def _register_up(sub) -> None:
     p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION",
                    help="planner of the twin (default windtwin.cosim.plan:make_plan; "
                         "windtwin_ros.toy:build_toy_twin is a toy for plumbing tests)")
+    p.add_argument("--drive", nargs="+", metavar="ROLE:=SOURCE", default=[],
+                   help="run these nodes from a bag (wind:=run.mcap) or a live topic (wind:=/mast/wind, "
+                        "Vector3Stamped x = wind speed, m/s) instead of simulating them (docs/ros.md)")
+    p.add_argument("--paused", action="store_true",
+                   help="start held at t = 0: resume or step with the services {ns}/twin/resume, {ns}/twin/step")
+    p.add_argument("--wait-for-subscribers", type=_count, default=0, metavar="N",
+                   help="before the first step, wait until every topic of the twin has N subscribers besides "
+                        "the twin's own (an outside recorder started before up then gets every step)")
+    p.add_argument("--wait-for-node", action="append", default=[], metavar="NAME",
+                   help="before the first step, wait until node NAME (/ns/name or name) subscribes to every "
+                        "topic of the twin (repeatable)")
+    p.add_argument("--start-epoch", metavar="TIME",
+                   help="log time of stamp 0 in the recording: seconds since 1970, ISO 8601 "
+                        "(2024-06-01T12:00:00Z) or now (default: outputs.start_epoch, else 0)")
+    add_progress_arguments(p)
     p.set_defaults(func=run_up)
+
+
+def _count(text: str) -> int:
+    from windtwin_ros.commands import whole_number
+
+    return whole_number(text)
 
 
 def _add_drive_arguments(p) -> None:
     """The options of `windtwin replay --drive`, after those of play mode."""
-    p.add_argument("--drive", nargs="+", choices=("wind", "controller"),
-                   help="run the twin with these nodes played from the bag (lockstep)")
-    p.add_argument("--config", help="configuration of the driven twin")
-    p.add_argument("--layout", default="processes", choices=("processes", "single"))
-    p.add_argument("--duration", type=float)
+    p.add_argument("--drive", nargs="+", metavar="ROLE[:=TOPIC]",
+                   help="run the twin with these nodes (wind, controller) played from the bag in lockstep, "
+                        "or fed by a live topic (ROLE:=TOPIC)")
+    p.add_argument("--config", help="configuration of the driven twin (default: the embedded default)")
+    p.add_argument("--layout", default="processes", choices=("processes", "single"),
+                   help="one process per simulated node, or every node in this process")
+    p.add_argument("--duration", type=float,
+                   help="simulated seconds (default: as long as the bag has the driven topics)")
     p.add_argument("--record", metavar="FILE.mcap", help="record the driven twin (default: outputs.bag)")
-    p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
+    p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION",
+                   help="planner of the twin (as for windtwin up)")
 
 
 def _bringup():
@@ -108,21 +135,58 @@ def _bringup():
     return bringup
 
 
+def parse_drive(items: list[str], bag: str | None = None) -> dict[str, str]:
+    """{role: source} of `--drive ROLE:=SOURCE ...` (a bare ROLE plays from `bag`)."""
+    from windtwin.cosim.wiring import TWIN_WIRING
+
+    drive = {}
+    for item in items:
+        role, sep, source = item.partition(":=")
+        if not sep:
+            if bag is None:
+                raise InputError("--drive", item, "ROLE:=SOURCE (a bag FILE.mcap or a live topic /ns/name)")
+            source = bag
+        if role not in TWIN_WIRING.node_names or not source:
+            raise InputError("--drive", item, f"ROLE:=SOURCE with ROLE one of {', '.join(TWIN_WIRING.node_names)}")
+        drive[role] = source
+    return drive
+
+
+def _start_epoch(text: str | None) -> int | None:
+    if text is None:
+        return None
+    from windtwin.cosim.config.sections import start_epoch_ns
+
+    return start_epoch_ns(text, "--start-epoch")
+
+
 def run_up(args) -> int:
-    summary = _bringup().run(
+    from windtwin.terminal import Progress
+
+    bringup = _bringup()
+    waits = bringup.Waits(args.wait_for_subscribers, tuple(args.wait_for_node), args.paused)
+    summary = bringup.run(
         args.config, layout=args.layout, namespace=args.namespace, duration=args.duration, pace=args.pace,
         record=args.record, turbines=args.turbines, domain_id=args.domain_id, timeout_s=args.timeout,
         overwrite=args.overwrite, use_sim_time=args.use_sim_time, twin_factory=args.twin_factory,
-        clock_topic=args.clock_topic)
+        clock_topic=args.clock_topic, drive=parse_drive(args.drive), waits=waits,
+        start_epoch=_start_epoch(args.start_epoch), progress=Progress("up", enabled=args.progress))
     return summary.exit_code
 
 
 def run_replay(args) -> int:
-    if not args.drive:
-        from windtwin_ros.commands import run_play
+    from windtwin_ros.commands import bag_argument, run_play
 
+    if not args.drive:
         return run_play(args)
-    summary = _bringup().run(args.config, layout=args.layout, duration=args.duration, record=args.record,
-                             domain_id=args.domain_id, drive={role: args.bag for role in args.drive},
-                             twin_factory=args.twin_factory)
+    from windtwin.terminal import Progress
+    from windtwin_ros.replay import drive_duration
+
+    bag = bag_argument(args)
+    drive = parse_drive(args.drive, bag)
+    duration = drive_duration(drive, args.duration)
+    summary = _bringup().run(args.config, layout=args.layout, duration=duration, record=args.record,
+                             domain_id=args.domain_id, drive=drive, twin_factory=args.twin_factory,
+                             overwrite=args.overwrite, waits=_bringup().Waits(args.wait_for_subscribers),
+                             progress=Progress("replay --drive", enabled=args.progress))
     return summary.exit_code

@@ -357,6 +357,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             raise InputError("--drive", role, f"a node to replace, one of {', '.join(wiring.node_names)}")
     phases.mark("planned", f"{len(turbine_plans)} turbine(s)")
     step_ns, total = turbine_plans[0][1].step_ns, turbine_plans[0][1].n_steps  # one clock (the config checks)
+    if progress is not None:
+        progress.total = total
     summary = Summary(layout, namespaces, step_ns, total, bag=record)
     pacers = {ns: pacer_role(plan.wiring_table()) for ns, plan in turbine_plans}
     clock_owner = absolute(namespaces[0], pacers[namespaces[0]] + ("_drive" if pacers[namespaces[0]] in drive else ""))

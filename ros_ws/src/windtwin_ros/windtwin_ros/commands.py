@@ -118,44 +118,115 @@ def run_topics(args: argparse.Namespace) -> int:
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin record` and `windtwin_record` (those of `ros2 bag record`)."""
+    from windtwin.terminal import add_progress_arguments
+
     p.add_argument("topics", nargs="*", help="fully qualified topic names")
     p.add_argument("-a", "--all", action="store_true", help="every topic, including those that appear later")
     p.add_argument("-o", "--output", required=True, help="MCAP file to write")
     p.add_argument("--wall-time", action="store_true", help="log time = receive time (default: simulated time)")
     p.add_argument("--duration", type=float, default=0.0,
                    help="stop after this many wall seconds (0: until SIGINT)")
-    p.add_argument("--overwrite", action="store_true")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    add_progress_arguments(p)
 
 
 def run_record(args: argparse.Namespace) -> int:
     require_rclpy()
+    from windtwin.terminal import Progress
     from windtwin_ros.recorder import record
 
-    counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
-                    duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id)
+    bar = Progress("record", unit="messages", enabled=args.progress)
+    try:
+        counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
+                        duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id, progress=bar)
+    finally:
+        bar.close()
     print(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {args.output}")
     return 0
 
 
+CLOCK_DEFAULT_HZ = 40.0  # `ros2 bag play --clock` without a rate
+
+
+def positive_hz(text: str) -> float:
+    """argparse type for a rate in Hz > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < float("inf"):
+        raise InputError("rate", text, "a positive, finite rate in Hz")
+    return value
+
+
+def whole_number(text: str) -> int:
+    """argparse type for a count >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise InputError("count", text, "a whole number >= 0")
+    return value
+
+
+def seconds_or_zero(text: str) -> float:
+    """argparse type for seconds >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 <= value < float("inf"):
+        raise InputError("seconds", text, "a finite number of seconds >= 0")
+    return value
+
+
 def add_play_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin replay` (play mode) and `windtwin_replay` (`ros2 bag play`'s)."""
-    p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0, help="factor on the recorded pace (default 1)")
-    p.add_argument("--loop", action="store_true", help="start over at the end")
-    p.add_argument("--topics", nargs="+", help="play only these topics")
-    p.add_argument("--start-offset", type=float, default=0.0, help="seconds after the bag's start")
-    p.add_argument("--clock", action="store_true", help="publish /clock from the log time")
+    from windtwin.terminal import add_progress_arguments
+
+    p.add_argument("bag", nargs="?", help="the MCAP bag to play (rosbag2 profile, as windtwin records)")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="factor on the recorded pace: 2 plays twice as fast (default 1)")
+    p.add_argument("--loop", action="store_true", help="start over at the end, until SIGINT")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC",
+                   help="play only these topics (fully qualified; a bag path may follow them)")
+    p.add_argument("--start-offset", type=seconds_or_zero, default=0.0, metavar="S",
+                   help="start S seconds after the bag's start (default 0)")
+    p.add_argument("--clock", type=positive_hz, nargs="?", const=CLOCK_DEFAULT_HZ, default=None, metavar="HZ",
+                   help="publish /clock at HZ (wall clock; default %g Hz as ros2 bag play) with the playback "
+                        "time, in place of the bag's own /clock" % CLOCK_DEFAULT_HZ)
+    p.add_argument("--delay", type=seconds_or_zero, default=0.0, metavar="S",
+                   help="wait S seconds before playing (before each pass with --loop), as ros2 bag play --delay")
+    p.add_argument("--wait-for-subscribers", type=whole_number, default=0, metavar="N",
+                   help="before the first message, wait until every played topic has N subscribers "
+                        "(messages sent before a subscriber matches are lost to it)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    add_progress_arguments(p)
+
+
+def bag_argument(args: argparse.Namespace) -> str:
+    """The bag of play mode, also when it was written after `--topics A B` (which takes it)."""
+    from windtwin.bag.commands import bag_after_topics
+
+    return bag_after_topics(args)
 
 
 def run_play(args: argparse.Namespace) -> int:
     require_rclpy()
+    from windtwin.terminal import Progress
     from windtwin_ros.replay import play
 
-    n = play(args.bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
-             clock=args.clock, domain_id=args.domain_id)
-    print(f"published {n} messages from {args.bag}")
+    bag = bag_argument(args)
+    bar = Progress("replay", unit="messages", enabled=args.progress)
+    try:
+        n = play(bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
+                 clock_hz=args.clock or 0.0, domain_id=args.domain_id, delay_s=args.delay,
+                 wait_for_subscribers=args.wait_for_subscribers, progress=bar)
+    finally:
+        bar.close()
+    print(f"published {n} messages from {bag}")
     return 0
 
 

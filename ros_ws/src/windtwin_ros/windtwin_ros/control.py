@@ -201,7 +201,7 @@ class Pacer:
         if ls.done or self.finished:
             return True, f"finished at {self._where()}"
         if not ls.started:
-            return True, "starting (waiting for the graph)"
+            return True, "starting (waiting for the graph)" + (", paused at t = 0" if ls.held else "")
         return True, f"{'paused' if ls.held else 'running'} at {self._where()}"
 
     def pause(self) -> tuple[bool, str]:

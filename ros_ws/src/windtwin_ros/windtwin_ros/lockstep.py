@@ -139,8 +139,9 @@ class Lockstep:
 
     @property
     def held(self) -> bool:
-        """The node stands at its hold (it computes nothing until the hold moves or goes)."""
-        return self.started and self.hold is not None and self.k >= self.hold
+        """The node stands at its hold (it computes nothing until the hold moves or goes); a node
+        held at 0 before its start begins held."""
+        return self.hold is not None and self.k >= self.hold
 
     def set_hold(self, hold: int | None) -> None:
         """Hold before step `hold` (None: run on). Lifting a hold restarts the pacing clock and

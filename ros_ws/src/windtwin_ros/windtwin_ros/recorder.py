@@ -247,8 +247,9 @@ class Recorder(Node):
 
 def record(topics: list[str], output: str, *, all_topics: bool = False, sim_time: bool = True,
            duration_s: float = 0.0, overwrite: bool = False, domain_id: int | None = None,
-           stop=None) -> dict[str, int]:
-    """Record until SIGINT/SIGTERM (or `duration_s` wall seconds, or stop() true); returns counts."""
+           stop=None, progress=None) -> dict[str, int]:
+    """Record until SIGINT/SIGTERM (or `duration_s` wall seconds, or stop() true); returns counts.
+    progress: a `windtwin.terminal.Progress` told the messages written."""
     if not topics and not all_topics:
         raise InputError("topics", topics, "topic names or --all")
     bad = [t for t in topics if not t.startswith("/")]
@@ -271,6 +272,8 @@ def record(topics: list[str], output: str, *, all_topics: bool = False, sim_time
         t0 = time.monotonic()
         while not stopping and not (stop and stop()):
             executor.spin_once(timeout_sec=0.1)
+            if progress is not None:
+                progress.update(sum(recorder.counts.values()), f"on {len(recorder.counts)} topics")
             if duration_s and time.monotonic() - t0 > duration_s:
                 break
         drain(executor, recorder)

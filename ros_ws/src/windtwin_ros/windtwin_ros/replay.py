@@ -4,8 +4,10 @@ Play (`play`): `windtwin.bag.playback.Player` decides which messages go out when
 divided by `rate`, from `start_offset` seconds after the bag's start, optionally looping, a
 topic selection); this module only supplies its publishers: one raw rclpy publisher per
 topic, offering the QoS recorded in its `offered_qos_profiles` (`recorded_qos`), sending the
-CDR payloads as stored, and with `--clock` (as `ros2 bag play --clock`) a /clock message of
-each message's log time before it, the bag's own /clock left out.
+CDR payloads as stored, and with `--clock HZ` (as `ros2 bag play --clock`) a /clock at HZ
+carrying the playback's present time, the bag's own /clock left out. `--delay` waits before
+playing, `--wait-for-subscribers N` until every played topic has N subscribers (what a
+publisher sends before a subscriber matches is lost to that subscriber).
 
 Drive (`--drive wind` or `--drive controller`): the bag's `wind/inflow` or `control/command`
 replace the twin's own wind or controller node. `BagStepper` is the lockstep stepper of that
@@ -67,11 +69,42 @@ class BagStepper:
         return None
 
 
+def drive_duration(drive: dict[str, str], duration: float | None = None) -> float | None:
+    """The simulated seconds of a driven run: by default as long as every driving bag has its
+    role's topic (the last stamp they all reach); a longer `duration` is refused, since the run
+    would stop at the bag's end. Live sources set no length (None: the configuration's)."""
+    from windtwin.cosim.wiring import TWIN_WIRING
+    from windtwin_ros.bringup import drive_sources
+
+    bags, _ = drive_sources(drive)
+    ends = {}
+    for role, path in bags.items():
+        rel = TWIN_WIRING.topic_of(role).name
+        with open_bag(path) as bag:
+            topics = [t for t in bag.topics if t.endswith("/" + rel)]
+        if not topics:
+            raise InputError("--drive", role, f"a bag with a {rel} topic ({path} has none)")
+        ends[role] = max(header_stamp_ns(m.payload) for m in read_messages(path, topics[:1]))
+    if not ends:
+        return duration
+    length = min(ends.values()) / 1e9
+    if duration is None:
+        return length
+    if not duration <= length + 1e-9:
+        raise InputError("--duration", duration, f"at most {length:g} s, the length of the driving bag")
+    return duration
+
+
 def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-         start_offset: float = 0.0, clock: bool = False, domain_id: int | None = None,
-         wait_for_subscribers_s: float = 0.0, stop=None) -> int:
+         start_offset: float = 0.0, clock_hz: float = 0.0, domain_id: int | None = None,
+         wait_for_subscribers: int = 0, wait_for_subscribers_s: float = 0.0, delay_s: float = 0.0,
+         progress=None, stop=None) -> int:
     """Play the bag with `windtwin.bag.playback.Player` on raw rclpy publishers offering the
-    recorded QoS; returns the number of messages published (not counting /clock)."""
+    recorded QoS; returns the number of messages published (not counting /clock).
+
+    clock_hz: publish /clock at this rate (0: none); wait_for_subscribers: wait (until stopped)
+    for that many subscribers on every played topic; wait_for_subscribers_s: wait at most that
+    long for one on each; delay_s: seconds before each pass; progress: a Progress of messages."""
     import rclpy
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
@@ -79,7 +112,7 @@ def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] 
     from windtwin.bag.playback import Player, recorded_qos
 
     player = Player(path, topics=topics, rate=rate, start_offset_s=start_offset, loop=loop,
-                    exclude=[CLOCK_TOPIC] if clock else [])
+                    exclude=[CLOCK_TOPIC] if clock_hz else [])
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     stopping: list[int] = []
@@ -89,16 +122,26 @@ def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] 
     node = rclpy.create_node("windtwin_player", context=context)
     try:
         pubs = _publishers(node, player, recorded_qos(path))
-        clock_pub = node.create_publisher(message_class(CLOCK), CLOCK_TOPIC, twin_qos()) if clock else None
+        clock_pub = node.create_publisher(message_class(CLOCK), CLOCK_TOPIC, twin_qos()) if clock_hz else None
         every = [*pubs.values(), *([clock_pub] if clock_pub else [])]
+        should_stop = lambda: bool(stopping) or bool(stop and stop())  # noqa: E731
+        if progress is not None:
+            played = set(player.topics)
+            progress.total = None if loop else sum(t.message_count for t in player.info.topics if t.topic in played)
+        if wait_for_subscribers:
+            _wait_for_count(every, wait_for_subscribers, should_stop, progress)
         _wait_for_subscribers(every, wait_for_subscribers_s)
 
         def publish(topic: str, type_name: str, payload: bytes, log_time_ns: int) -> None:
-            if clock_pub is not None:
-                clock_pub.publish(clock_payload(log_time_ns))
             pubs[topic].publish(payload)
 
-        report = player.play(publish, should_stop=lambda: bool(stopping) or bool(stop and stop()))
+        def on_message(count: int, log_time_ns: int) -> None:
+            if progress is not None:
+                progress.update(count, f"t = {(log_time_ns - player.info.start_ns) / 1e9:.2f} s")
+
+        report = player.play(publish, should_stop=should_stop, delay_s=delay_s, clock_hz=clock_hz,
+                             on_clock=(lambda t: clock_pub.publish(clock_payload(t))) if clock_pub else None,
+                             on_message=on_message)
         if not report.stopped:
             for pub in every:
                 pub.wait_for_all_acked(Duration(seconds=2.0))
@@ -125,6 +168,14 @@ def _publishers(node, player, offered) -> dict:
         qos = qos_from_profile(offered[topic], depth=twin_qos().depth)
         pubs[topic] = node.create_publisher(message_class(type_name), topic, qos)
     return pubs
+
+
+def _wait_for_count(pubs, count: int, should_stop, progress=None) -> None:
+    """Wait until every publisher has `count` subscribers (or a stop)."""
+    while not should_stop() and min(p.get_subscription_count() for p in pubs) < count:
+        if progress is not None:
+            progress.update(0, f"waiting for {count} subscriber(s) on each of {len(pubs)} topics")
+        time.sleep(0.01)
 
 
 def _wait_for_subscribers(pubs, timeout_s: float) -> None:
