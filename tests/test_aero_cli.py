@@ -17,24 +17,24 @@ def test_json_at_the_cp_peak(capsys):
     code, out, _ = run(capsys, "--preset", "nrel5mw", "--tsr", "7.5", "--pitch", "0", "--json")
     assert code == 0
     data = json.loads(out)
-    for key in ("cp", "ct", "cq", "power_w", "thrust_n", "torque_nm", "tsr", "converged"):
+    for key in ("cp", "ct", "cq", "aero_power_w", "thrust_n", "aero_torque_nm", "tsr", "converged"):
         assert key in data
     assert 0.46 <= data["cp"] <= 0.49 and data["converged"] is True
     assert data["tsr"] == pytest.approx(7.5)
-    assert data["power_w"] == pytest.approx(data["torque_nm"] * data["omega_rad_s"])
+    assert data["aero_power_w"] == pytest.approx(data["aero_torque_nm"] * data["rotor_speed_rad_s"])
     # Cp = P / (1/2 rho pi R^2 U^3) with R = 63 cos(2.5 deg), U = 8 m/s
     import math
     area = math.pi * (63.0 * math.cos(math.radians(2.5))) ** 2
-    assert data["cp"] == pytest.approx(data["power_w"] / (0.5 * 1.225 * area * 8.0 ** 3))
+    assert data["cp"] == pytest.approx(data["aero_power_w"] / (0.5 * 1.225 * area * 8.0 ** 3))
 
 
 def test_rpm_and_pitch_in_degrees(capsys):
     _, out0, _ = run(capsys, "--rpm", "12.1", "--wind", "11.4", "--pitch", "0", "--json")
     _, out5, _ = run(capsys, "--rpm", "12.1", "--wind", "11.4", "--pitch", "5", "--json")
     d0, d5 = json.loads(out0), json.loads(out5)
-    assert d0["rpm"] == pytest.approx(12.1) and d5["pitch_deg"] == pytest.approx(5.0)
+    assert d0["rotor_speed_rpm"] == pytest.approx(12.1) and d5["pitch_deg"] == pytest.approx(5.0)
     assert d5["cp"] < d0["cp"]                  # 5 deg towards feather sheds power at rated
-    assert 5.0e6 < d0["power_w"] < 5.8e6        # about rated (5.3 MW mechanical, Jonkman 2009)
+    assert 5.0e6 < d0["aero_power_w"] < 5.8e6        # about rated (5.3 MW mechanical, Jonkman 2009)
 
 
 def test_turbine_file_and_plots(capsys, tmp_path):

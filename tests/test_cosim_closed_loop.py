@@ -22,13 +22,13 @@ RATED_GEN_RPM = 1173.7
 def curve():
     plant = build_plant(load_config({}))
     speeds = [5.0, 8.0, 10.0, 11.0, 11.4, 12.0, 14.0, 18.0, 25.0]
-    return {row["wind_speed_ms"]: row for row in power_curve(plant, speeds)}
+    return {row["wind_speed_m_s"]: row for row in power_curve(plant, speeds)}
 
 
 def test_rated_power_is_reached_near_11_4_m_s(curve):
-    assert curve[11.0]["power_kw"] < 4990.0
-    assert curve[12.0]["power_kw"] == pytest.approx(5000.0, rel=1e-3)
-    assert curve[11.4]["power_kw"] == pytest.approx(5000.0, rel=0.03)
+    assert curve[11.0]["electrical_power_kw"] < 4990.0
+    assert curve[12.0]["electrical_power_kw"] == pytest.approx(5000.0, rel=1e-3)
+    assert curve[11.4]["electrical_power_kw"] == pytest.approx(5000.0, rel=0.03)
 
 
 def test_rated_rotor_speed_and_pitch_rising_above_rated(curve):

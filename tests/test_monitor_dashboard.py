@@ -48,12 +48,12 @@ def test_summarize_converts_units_and_picks_entries_by_name():
     assert dash["rotor_speed_rpm"] == pytest.approx(30.0)
     assert dash["generator_speed_rpm"] == pytest.approx(97.0 * 30.0)
     assert dash["pitch_deg"] == pytest.approx(5.0)
-    assert dash["electrical_power_kW"] == pytest.approx(5000.0)
-    assert dash["generator_torque_kNm"] == pytest.approx(43.09355)
-    assert dash["aero_torque_kNm"] == pytest.approx(4000.0)
-    assert dash["thrust_kN"] == pytest.approx(650.0)
-    assert dash["tower_top_displacement_m"] == 0.42
-    assert dash["tip_deflection_m"] == {"blade1": 0.7, "blade2": 0.8, "blade3": 0.9}
+    assert dash["electrical_power_kw"] == pytest.approx(5000.0)
+    assert dash["generator_torque_knm"] == pytest.approx(43.09355)
+    assert dash["aero_torque_knm"] == pytest.approx(4000.0)
+    assert dash["thrust_kn"] == pytest.approx(650.0)
+    assert dash["tower_top_fa_m"] == 0.42
+    assert dash["blade_tip_flap_m"] == {"blade1": 0.7, "blade2": 0.8, "blade3": 0.9}
     assert dash["wind_speed_m_s"] == 11.4
     assert dash["sim_time_s"] == pytest.approx(12.34)
     assert dash["missing"] == ["diagnostics"]
@@ -64,7 +64,7 @@ def test_summarize_survives_messages_decoded_by_the_cdr_codec():
     # The dashboard takes the dicts of windtwin.bag.cdr as well as those of rclpy messages.
     latest = {rel: cdr.decode(t, cdr.encode(t, _latest()[rel]))
               for rel, t in topics.TWIN_TOPICS if rel in _latest()}
-    assert monitor.summarize(latest, [])["tip_deflection_m"]["blade3"] == 0.9
+    assert monitor.summarize(latest, [])["blade_tip_flap_m"]["blade3"] == 0.9
 
 
 def test_step_rate_and_real_time_factor_from_arrivals():
@@ -108,8 +108,8 @@ def test_diagnostics_levels_residuals_and_staleness():
     assert dash["nodes"]["wt1/rotor"]["level"] == "ERROR"
     assert dash["nodes"]["wt1/tower"]["level"] == "STALE"  # last heard 5.5 s before now
     # Both ends of aero-rotor report it: the larger is kept, not the sum.
-    assert dash["energy_residual_J"]["bonds"] == {"aero-drivetrain": 2e-3, "aero-rotor": 1.5e-3}
-    assert dash["energy_residual_J"]["total"] == pytest.approx(3.5e-3)
+    assert dash["energy_residual_j"]["bonds"] == {"aero-drivetrain": 2e-3, "aero-rotor": 1.5e-3}
+    assert dash["energy_residual_j"]["total"] == pytest.approx(3.5e-3)
 
 
 def test_stamp_read_from_cdr_matches_rclpy_serializer():

@@ -182,11 +182,11 @@ def test_monitor_once_json_shows_the_published_values(twin):
     assert dash["rotor_speed_rpm"] == pytest.approx(ROTOR_SPEED * 60 / (2 * math.pi))
     assert dash["generator_speed_rpm"] == pytest.approx(GENERATOR_SPEED * 60 / (2 * math.pi))
     assert dash["pitch_deg"] == pytest.approx(math.degrees(PITCH))
-    assert dash["electrical_power_kW"] == pytest.approx(POWER / 1e3)
-    assert dash["tower_top_displacement_m"] == pytest.approx(TOWER_TOP)
-    assert dash["tip_deflection_m"] == pytest.approx({"blade1": 0.9, "blade2": 1.0, "blade3": 1.1})
-    assert dash["energy_residual_J"]["bonds"] == {"aero-rotor": 0.25, "rotor-tower": 0.5}
-    assert dash["energy_residual_J"]["total"] == pytest.approx(0.75)
+    assert dash["electrical_power_kw"] == pytest.approx(POWER / 1e3)
+    assert dash["tower_top_fa_m"] == pytest.approx(TOWER_TOP)
+    assert dash["blade_tip_flap_m"] == pytest.approx({"blade1": 0.9, "blade2": 1.0, "blade3": 1.1})
+    assert dash["energy_residual_j"]["bonds"] == {"aero-rotor": 0.25, "rotor-tower": 0.5}
+    assert dash["energy_residual_j"]["total"] == pytest.approx(0.75)
     assert dash["nodes"]["wt1/tower"]["level"] == "WARN"
     assert dash["nodes"]["wt1/aero"]["level"] == "OK"
     # 50 messages per wall second, 10 ms of sim time each: loose bounds for a loaded machine.

@@ -108,3 +108,47 @@ def closed_pipe() -> int:
     except (OSError, ValueError):
         pass
     return EXIT_PIPE
+
+
+# -- the names and figures of command output ---------------------------------------------------
+# JSON keys of every command (steady, bem, turbine, monitor, simulate, study, up): snake_case,
+# lowercase, the quantity spelled out, then its unit (docs/design.md, "Command output").
+# Dimensionless figures (cp, tsr, real_time_factor) carry no suffix. Longest suffix first.
+UNIT_SUFFIXES = (
+    ("_kg_m3", "kg/m^3"), ("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_knm", "kN m"), ("_nm", "N m"), ("_kn", "kN"),
+    ("_kw", "kW"), ("_rpm", "rpm"), ("_deg", "deg"), ("_rad", "rad"), ("_hz", "Hz"), ("_ms", "ms"), ("_n", "N"),
+    ("_w", "W"), ("_j", "J"), ("_m", "m"), ("_s", "s"),
+)
+
+
+def split_key(key: str) -> tuple[str, str]:
+    """(quantity in words, unit) of a JSON key: 'generator_torque_knm' -> ('generator torque', 'kN m')."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if key.endswith(suffix) and len(key) > len(suffix):
+            return key[: -len(suffix)].replace("_", " "), unit
+    return key.replace("_", " "), ""
+
+
+def figure(value, digits: int = 5) -> str:
+    """A number for people: `digits` significant digits, no float noise (4999.9998399999995 ->
+    5000); booleans as yes/no; anything else as text."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if value != value or value in (float("inf"), float("-inf")):
+            return str(value)
+        if 10 ** digits <= abs(value) < 1e15:
+            return f"{value:.0f}"  # a large whole figure, not 1.2346e+05
+        return f"{value:.{digits}g}"
+    if isinstance(value, (list, tuple)):
+        return ", ".join(figure(v, digits) for v in value)
+    return str(value)
+
+
+def format_record(record: dict, digits: int = 5) -> list[str]:
+    """A flat mapping of JSON keys as aligned lines 'quantity  figure unit'."""
+    rows = [(split_key(key), value) for key, value in record.items()]
+    width = max((len(label) for (label, _), _ in rows), default=0)
+    return [f"{label:<{width}}  {figure(value, digits)}{' ' + unit if unit else ''}" for (label, unit), value in rows]

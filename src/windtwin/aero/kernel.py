@@ -99,11 +99,11 @@ class BEMResult:
 
     def summary(self) -> dict:
         """Rotor-level figures as plain floats (the CLI's --json)."""
-        return {"cp": self.cp, "ct": self.ct, "cq": self.cq, "power_w": self.power,
-                "thrust_n": self.thrust, "torque_nm": self.torque, "tsr": self.tsr,
-                "converged": bool(self.converged), "wind_m_s": self.wind,
-                "omega_rad_s": self.omega, "rpm": self.omega * 30.0 / np.pi,
-                "pitch_deg": float(np.degrees(self.pitch)), "rho_kg_m3": self.rho,
+        return {"cp": self.cp, "ct": self.ct, "cq": self.cq, "aero_power_w": self.power,
+                "thrust_n": self.thrust, "aero_torque_nm": self.torque, "tsr": self.tsr,
+                "converged": bool(self.converged), "wind_speed_m_s": self.wind,
+                "rotor_speed_rad_s": self.omega, "rotor_speed_rpm": self.omega * 30.0 / np.pi,
+                "pitch_deg": float(np.degrees(self.pitch)), "air_density_kg_m3": self.rho,
                 "element_force_n": self.element_force.tolist()}
 
 

@@ -79,7 +79,7 @@ def run_bem(args) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{turbine.name}: U = {wind:.3f} m/s, {summary['rpm']:.3f} rpm, pitch "
+        print(f"{turbine.name}: U = {wind:.3f} m/s, {summary['rotor_speed_rpm']:.3f} rpm, pitch "
               f"{summary['pitch_deg']:.3f} deg, TSR {result.tsr:.4f}")
         print(f"  Cp {result.cp:.5f}  Ct {result.ct:.5f}  Cq {result.cq:.5f}  converged {result.converged}")
         print(f"  power {result.power / 1e3:.2f} kW  thrust {result.thrust / 1e3:.2f} kN  "

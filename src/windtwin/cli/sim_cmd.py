@@ -51,9 +51,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("study", help="coupling study: co-simulation error and energy residual against rate")
     p.add_argument("--out", default="out/study", help="folder for the table and plots")
-    p.add_argument("--duration", type=float, default=20.0)
+    p.add_argument("--duration", type=float, default=20.0, help="simulated seconds per rate (default 20)")
     p.add_argument("--rates", default="20,50,100,200,500,1000", help="coupling rates in Hz, comma separated")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print JSON")
     add_progress_arguments(p)
     p.set_defaults(func=run_study)
 
@@ -85,8 +85,9 @@ def run_steady(args) -> int:
     if args.json:
         print(json.dumps(row, indent=2))
     else:
-        for k, v in row.items():
-            print(f"{k:24s} {v}")
+        from windtwin.terminal import format_record
+
+        print("\n".join(format_record(row)))
     return 0
 
 

@@ -25,7 +25,7 @@ def _run_turbine(args) -> int:
     print(f"turbine {reduced.turbine}, {reduced.n_elements} blade elements")
     for group in ("blade", "drivetrain", "tower"):
         values = getattr(reduced, group)
-        print(f"  {group}: " + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()))
+        print(f"  {group}: " + ", ".join(f"{k} = {v:.6g}{_unit(group, k)}" for k, v in values.items()))
     print("  frequencies (Hz): reduced / reference [/ published]")
     for name, f in reduced.frequencies.items():
         extra = f" / {f['published_hz']:.4g}" if "published_hz" in f else ""
@@ -33,6 +33,20 @@ def _run_turbine(args) -> int:
     for note in reduced.notes:
         print(f"  note: {note}")
     return 0
+
+
+# Units of the lumped parameters (docs/design.md, "Sub-model parameter names"): by group and the
+# letter the name starts with; the transformer moduli n_g, m_1, m_2 are pure numbers.
+PARAMETER_UNITS = {
+    "blade": {"I": "kg", "C": "m/N", "R": "N s/m"},
+    "drivetrain": {"J": "kg m^2", "B": "N m s/rad", "K": "N m/rad", "R": "N m s/rad"},
+    "tower": {"I": "kg", "C": "m/N", "R": "N s/m"},
+}
+
+
+def _unit(group: str, name: str) -> str:
+    unit = PARAMETER_UNITS[group].get(name[0], "")
+    return f" {unit}" if unit else ""
 
 
 def _run_import(args) -> int:

@@ -49,7 +49,8 @@ def power_curve(plant, speeds=None) -> list[dict]:
     return [steady_row(plant, float(u), trim_plant(plant, float(u))) for u in speeds]
 
 
-COLUMNS = ("wind_speed_ms", "rotor_speed_rpm", "pitch_deg", "gen_torque_knm", "power_kw", "thrust_kn", "cp", "tsr",
+COLUMNS = ("wind_speed_m_s", "rotor_speed_rpm", "pitch_deg", "generator_torque_knm", "electrical_power_kw", "thrust_kn",
+           "cp", "tsr",
            "tower_top_fa_m", "blade_tip_flap_m", "region")
 
 
@@ -75,11 +76,11 @@ def write_power_curve(rows: list[dict], out_dir: str | Path, name: str) -> list[
         writer.writeheader()
         for r in rows:
             writer.writerow({c: r[c] for c in COLUMNS})
-    u = np.array([r["wind_speed_ms"] for r in rows])
+    u = np.array([r["wind_speed_m_s"] for r in rows])
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     for ax, key, label in zip(
         axes.ravel(),
-        ("power_kw", "rotor_speed_rpm", "pitch_deg", "thrust_kn"),
+        ("electrical_power_kw", "rotor_speed_rpm", "pitch_deg", "thrust_kn"),
         ("electrical power (kW)", "rotor speed (rpm)", "pitch (deg)", "thrust (kN)"),
     ):
         ax.plot(u, [r[key] for r in rows], "o-", ms=3)

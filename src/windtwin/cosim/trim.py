@@ -38,15 +38,15 @@ class OperatingPoint:
 
     def as_dict(self) -> dict:
         return {
-            "wind_speed_ms": self.wind_speed,
+            "wind_speed_m_s": self.wind_speed,
             "rotor_speed_rpm": self.rotor_speed * 30.0 / np.pi,
             "generator_speed_rpm": self.generator_speed * 30.0 / np.pi,
             "pitch_deg": float(np.degrees(self.pitch)),
-            "gen_torque_knm": self.generator_torque / 1e3,
+            "generator_torque_knm": self.generator_torque / 1e3,
             "aero_torque_knm": self.aero_torque / 1e3,
             "thrust_kn": self.thrust / 1e3,
             "aero_power_kw": self.aero_power / 1e3,
-            "power_kw": self.electrical_power / 1e3,
+            "electrical_power_kw": self.electrical_power / 1e3,
             "tsr": float(getattr(self.bem, "tsr", float("nan"))) if self.bem is not None else float("nan"),
             "cp": float(getattr(self.bem, "cp", float("nan"))) if self.bem is not None else float("nan"),
             "region": self.region,

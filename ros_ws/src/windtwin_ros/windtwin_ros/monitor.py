@@ -180,16 +180,16 @@ def summarize(latest: Mapping[str, Mapping], arrivals: Sequence[tuple[float, int
         "wind_speed_m_s": wind_speed,
         "rotor_speed_rpm": scaled(_joint(drive, "rotor", "velocity"), RAD_S_TO_RPM),
         "generator_speed_rpm": scaled(_joint(drive, "generator", "velocity"), RAD_S_TO_RPM),
-        "aero_torque_kNm": scaled(_joint(aero, "rotor_torque", "effort"), 1e-3),
-        "thrust_kN": scaled(_joint(aero, "thrust", "effort"), 1e-3),
-        "generator_torque_kNm": scaled(_joint(command, "generator_torque", "effort"), 1e-3),
-        "electrical_power_kW": scaled(_joint(command, "electrical_power", "effort"), 1e-3),
+        "aero_torque_knm": scaled(_joint(aero, "rotor_torque", "effort"), 1e-3),
+        "thrust_kn": scaled(_joint(aero, "thrust", "effort"), 1e-3),
+        "generator_torque_knm": scaled(_joint(command, "generator_torque", "effort"), 1e-3),
+        "electrical_power_kw": scaled(_joint(command, "electrical_power", "effort"), 1e-3),
         "pitch_deg": scaled(_joint(command, "pitch", "position"), 180.0 / math.pi),
-        "tower_top_displacement_m": _joint(tower, "tower_top_fa", "position"),
-        "tip_deflection_m": tip_deflections(latest.get("rotor/state")),
+        "tower_top_fa_m": _joint(tower, "tower_top_fa", "position"),
+        "blade_tip_flap_m": tip_deflections(latest.get("rotor/state")),
         "step_rate_hz": step_rate,
         "real_time_factor": rtf,
-        "energy_residual_J": {"total": sum(residuals.values()) if residuals else None,
+        "energy_residual_j": {"total": sum(residuals.values()) if residuals else None,
                               "bonds": dict(sorted(residuals.items()))},
         "nodes": dict(sorted(nodes.items())),
         "missing": [rel for rel, _ in TWIN_TOPICS if rel not in latest],
@@ -210,15 +210,15 @@ def render_lines(dash: Mapping) -> list[str]:
         f"   step rate {_fmt(dash['step_rate_hz'], '.1f', 'Hz')}   RTF {_fmt(dash['real_time_factor'], '.2f')}",
         f"  wind       {_fmt(dash['wind_speed_m_s'], '8.3f', 'm/s')}",
         f"  rotor      {_fmt(dash['rotor_speed_rpm'], '8.3f', 'rpm')}   aero torque "
-        f"{_fmt(dash['aero_torque_kNm'], '.1f', 'kN m')}   thrust {_fmt(dash['thrust_kN'], '.1f', 'kN')}",
+        f"{_fmt(dash['aero_torque_knm'], '.1f', 'kN m')}   thrust {_fmt(dash['thrust_kn'], '.1f', 'kN')}",
         f"  generator  {_fmt(dash['generator_speed_rpm'], '8.2f', 'rpm')}   torque "
-        f"{_fmt(dash['generator_torque_kNm'], '.3f', 'kN m')}   power {_fmt(dash['electrical_power_kW'], '.1f', 'kW')}",
+        f"{_fmt(dash['generator_torque_knm'], '.3f', 'kN m')}   power {_fmt(dash['electrical_power_kw'], '.1f', 'kW')}",
         f"  pitch      {_fmt(dash['pitch_deg'], '8.3f', 'deg')}",
-        f"  tower top  {_fmt(dash['tower_top_displacement_m'], '8.4f', 'm')}",
-        "  tip defl.  " + ("   ".join(f"{b} {v:.4f} m" for b, v in dash["tip_deflection_m"].items())
+        f"  tower top  {_fmt(dash['tower_top_fa_m'], '8.4f', 'm')}",
+        "  tip defl.  " + ("   ".join(f"{b} {v:.4f} m" for b, v in dash["blade_tip_flap_m"].items())
                           or "-"),
     ]
-    residual = dash["energy_residual_J"]
+    residual = dash["energy_residual_j"]
     lines.append(f"  energy residual {_fmt(residual['total'], '.3e', 'J')}  "
                  + "  ".join(f"{b} {v:.3e}" for b, v in residual["bonds"].items()))
     for name, info in dash["nodes"].items():
