@@ -240,3 +240,23 @@ for j in range(60):
     time.sleep(0.01)
 time.sleep(30)
 """
+
+
+def test_replay_drive_runs_as_long_as_the_bag(tmp_path):
+    """Without --duration, `replay --drive` runs the bag's length (not the configuration's 60 s,
+    which used to end at the bag's end with exit 3); a longer --duration is refused."""
+    source = tmp_path / "source.mcap"
+    offline_bag(source, 0.5)
+    driven = tmp_path / "driven.mcap"
+    done = subprocess.run([sys.executable, "-m", "windtwin", "replay", "--drive", "wind", "controller", str(source),
+                           "--layout", "single", "--twin-factory", TOY, "--record", str(driven),
+                           "--domain-id", str(domain())], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "simulated 0.500 s in 50 of 50 steps" in done.stdout and "problem" not in done.stdout
+    assert payload_digest(driven, COUPLING) == payload_digest(source, COUPLING)
+    refused = subprocess.run([sys.executable, "-m", "windtwin", "replay", str(source), "--drive", "wind",
+                              "--duration", "2", "--twin-factory", TOY, "--domain-id", str(domain())],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2
+    assert refused.stderr.strip().splitlines() == [
+        "windtwin replay: error: --duration = 2.0: expected at most 0.5 s, the length of the driving bag"]
