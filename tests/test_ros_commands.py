@@ -54,7 +54,7 @@ def test_windtwin_subcommands_take_the_ros_packages_options(name, add, run):
 def test_replay_is_play_mode_plus_drive():
     replay, play = options(subcommand("replay")), options(script(commands.add_play_arguments))
     assert {k: replay[k] for k in play} == play
-    assert set(replay) - set(play) == {"--drive", "--config", "--layout", "--duration", "--record",
+    assert set(replay) - set(play) == {"--drive", "--config", "--layout", "--duration", "--record", "--overwrite",
                                        "--twin-factory"}
 
 
