@@ -127,11 +127,12 @@ def test_bag_digest_takes_the_bag_after_topics(bag, capsys):
     assert capsys.readouterr().out == after == payload_digest(bag, ["/wt1/wind/inflow", "/clock"]) + "\n"
 
 
-def test_a_closed_pipe_ends_quietly(bag):
-    shell = f"{sys.executable} -m windtwin bag-info --json {bag} | head -c 20; exit ${{PIPESTATUS[0]}}"
+@pytest.mark.parametrize("argv", [["bag-info", "--json"], ["bag-info"], ["bag-digest"]])
+def test_a_closed_pipe_ends_quietly(bag, argv):
+    # `true` exits at once, long before Python has started: every write meets a closed pipe
+    shell = f"{sys.executable} -m windtwin {' '.join(argv)} {bag} | true; exit ${{PIPESTATUS[0]}}"
     done = subprocess.run(["bash", "-c", shell], capture_output=True, text=True, timeout=120)
-    assert done.stderr == "" and done.returncode == 141  # 128 + SIGPIPE, and no traceback
-    assert done.stdout.startswith("{")
+    assert (done.returncode, done.stderr) == (141, "")  # 128 + SIGPIPE, and no traceback
 
 
 def test_a_start_epoch_offsets_log_times_and_keeps_the_stamps(bag, tmp_path):
@@ -147,3 +148,57 @@ def test_a_start_epoch_offsets_log_times_and_keeps_the_stamps(bag, tmp_path):
     assert [m.log_time_ns - epoch for m in shifted] == [m.log_time_ns for m in plain]
     assert header_stamp_ns(shifted[0].payload) == 0
     assert open_bag(bag).info().start_ns == 0  # without one: today's bytes (tests/test_regression_digests.py)
+
+
+class Terminal:
+    """A stream that says it is a terminal."""
+
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, text):
+        self.text += text
+
+    def flush(self):
+        pass
+
+
+def test_progress_redraws_on_a_terminal_and_writes_lines_only_when_asked():
+    from windtwin.terminal import Progress
+
+    now = [0.0]
+    tty = Terminal()
+    bar = Progress("simulate", 100, stream=tty, clock=lambda: now[0])
+    for k in range(101):
+        now[0] = k * 0.01
+        bar.update(k)
+    bar.close()
+    frames = tty.text.split("\r")[1:]
+    assert 5 <= len(frames) <= 7  # at most 5 redraws a second over 1 s, and the last
+    assert frames[-1].startswith("simulate: [########################] 100 % (100/100 steps, 1.0 s)")
+    assert tty.text.endswith("\n")
+
+    class Pipe(Terminal):
+        def isatty(self):
+            return False
+
+    quiet, lines = Pipe(), Pipe()
+    for stream, enabled in ((quiet, None), (lines, True)):
+        bar = Progress("record", None, unit="messages", stream=stream, clock=lambda: now[0], enabled=enabled)
+        for k in range(12):
+            now[0] = 5.0 * k
+            bar.update(10 * k)
+        bar.close()
+    assert quiet.text == ""  # not a terminal, not asked: nothing
+    assert lines.text.splitlines()[:2] == ["record: 0 messages (0.0 s)", "record: 10 messages (5.0 s)"]
+
+
+def test_progress_lines_go_to_stderr_and_leave_the_json_alone(tmp_path, capsys):
+    assert main(["simulate", "--duration", "0.2", "--out", str(tmp_path / "p.mcap"), "--progress"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["steps"] == 20
+    lines = captured.err.splitlines()
+    assert len(lines) == 11 and lines[5].startswith("simulate:  50 % (10/20 steps")

@@ -260,3 +260,43 @@ def test_replay_drive_runs_as_long_as_the_bag(tmp_path):
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
         "windtwin replay: error: --duration = 2.0: expected at most 0.5 s, the length of the driving bag"]
+
+
+FORGER = """
+import sys, time, rclpy
+from windtwin_ros.control import RESET, Command
+from windtwin_ros.qos import message_class, twin_qos
+rclpy.init()
+node = rclpy.create_node('forger', namespace='/wt1')
+pub = node.create_publisher(message_class('diagnostic_msgs/msg/DiagnosticArray'), 'twin/control', twin_qos())
+print('forging', flush=True)
+end = time.monotonic() + 10
+while time.monotonic() < end:
+    pub.publish(Command(RESET, 0, 0).payload('/wt1/wind', 10_000_000))
+    rclpy.spin_once(node, timeout_sec=0.01)
+"""
+
+
+def test_a_forged_command_on_the_control_topic_is_refused(tmp_path):
+    """Only the pacer may write twin/control: a forged reset stops the twin (exit 5, tampered),
+    and no node restarts."""
+    from ros_helpers import finish_up, start_up
+
+    dom = domain()
+    proc, bag, nodes = start_up(tmp_path, "--domain-id", str(dom))
+    forger = None
+    try:
+        time.sleep(2.0)
+        forger = subprocess.Popen([sys.executable, "-c", FORGER], env=ros_env(dom), stdout=subprocess.PIPE, text=True)
+        assert forger.stdout.readline().strip() == "forging"
+        proc.wait(timeout=30)
+    finally:
+        out = finish_up(proc, nodes)
+        if forger is not None:
+            forger.kill()
+            forger.wait()
+    assert proc.returncode == 5, out
+    assert "tampered" in out and "/wt1/forger" in out and "twin/control" in out
+    for topic in COUPLING:
+        stamps = [s for _, s, _ in by_stamp(bag, topic)]
+        assert stamps.count(0) == 1 and stamps == sorted(stamps), topic  # one run: nothing restarted

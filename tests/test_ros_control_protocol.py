@@ -180,3 +180,18 @@ def test_a_reset_too_close_to_the_end_is_refused():
     assert not ok and "too close to the end" in message
     g.run()
     assert all(ls.done and ls.epoch == 0 for ls, _ in g.nodes.values())
+
+
+def test_a_recorder_keeps_log_times_growing_over_a_reset():
+    """`RunOffsets`: run 1 of each topic starts at the offset its reset command names, the clock
+    topic follows the turbine whose commands name it; a message that comes before its command waits."""
+    offsets = control.RunOffsets()
+    control_topic = "/wt1/" + control.CONTROL_TOPIC
+    offsets.note(control_topic, control.Command(control.HOLD, 0, 0, clock_topic="/clock"))
+    assert [offsets.run_of("/wt1/wind/inflow", k * 10) for k in range(3)] == [0, 0, 0]
+    assert offsets.run_of("/wt1/wind/inflow", 0) == 1  # a second stamp 0: the next run
+    assert offsets.offset("/wt1/wind/inflow", 1) is None  # its command not here yet: wait
+    offsets.note(control_topic, control.Command(control.RESET, 0, 2, log_offset_ns=60))
+    assert offsets.offset("/wt1/wind/inflow", 1) == 60 and offsets.offset("/clock", 1) == 60
+    assert offsets.offset("/wt2/wind/inflow", 1) is None  # another turbine's runs are its own
+    assert control.RunOffsets.control_namespace(control_topic) == "/wt1"

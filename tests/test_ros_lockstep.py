@@ -143,3 +143,40 @@ def test_qos_round_trip_through_rosbag2_metadata():
     assert timed.lifespan == QoSProfile(depth=10).lifespan
     with pytest.raises(InputError):
         qos_from_dict({"reliability": "sometimes"})
+
+
+def test_a_hold_stops_the_steps_and_its_time_counts_neither_for_pacing_nor_for_the_watchdog():
+    now = [100.0]
+    ls = Lockstep(SumStepper(), ["a"], STEP, n_steps=10, pace=1.0, clock=lambda: now[0])
+    ls.start()
+    ls.offer("a", stamped(0))
+    ls.advance()  # step 0 at t0 = 100 s
+    ls.set_hold(1)
+    ls.offer("a", stamped(STEP))
+    assert ls.held and not ls.ready() and ls.missing() == []  # its input is there: it holds by choice
+    now[0] += 10.0  # ten wall seconds held
+    assert ls.stalled_for() == 0.0
+    ls.set_hold(None)
+    assert ls.ready() and ls.stalled_for() == 0.0
+    _, due = ls.advance()
+    assert due == pytest.approx(110.0 + 0.01)  # due one step after the release, not 10 s late
+
+
+def test_a_restart_begins_a_new_run_and_keeps_its_early_messages():
+    stepper = SumStepper()
+    ls = Lockstep(stepper, ["a"], STEP, n_steps=3)
+    ls.start()
+    ls.offer("a", stamped(0, 1.0))
+    ls.advance()
+    ls.offer("a", stamped(STEP, 2.0))
+    ls.offer("a", stamped(0, 5.0))  # the producer's new run arrives before this node restarts
+    ls.offer("a", stamped(STEP, 6.0))  # and goes on: after its stamp 0, the topic's messages are the new run's
+    assert ls.ready()  # the old run goes on with the old run's stamp 1
+    ls.advance()
+    ls.restart()
+    assert ls.epoch == 1 and ls.k == 0 and ls.ready()
+    ls.advance()
+    ls.advance()
+    assert stepper.seen == [(0, 1.0), (1, 2.0), (0, 5.0), (1, 6.0)]
+    ls.offer("a", stamped(STEP, 2.0))
+    assert ls.rejected[-1].startswith("a: stale stamp")  # nothing of a finished run is taken
