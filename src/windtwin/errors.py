@@ -7,6 +7,10 @@ with status 2; anything else is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import reprlib
+
+SHOWN_CHARS = 120  # the longest value a message shows (a file's text or a large structure is cut)
+
 
 class InputError(ValueError):
     """A user's input is wrong: names the field, the value given and what was expected."""
@@ -18,12 +22,28 @@ class InputError(ValueError):
         self.where = where
         msg = f"{field}"
         if value is not None:
-            msg += f" = {value!r}"
+            msg += f" = {shown(value)}"
         if expected:
             msg += f": expected {expected}"
         if where:
             msg = f"{where}: {msg}"
         super().__init__(msg)
+
+
+def shown(value: object, limit: int = SHOWN_CHARS) -> str:
+    """The repr of a value cut to `limit` characters, built without expanding a large or
+    shared structure (a YAML alias bomb is small in memory but huge when printed in full)."""
+    if isinstance(value, int) and value.bit_length() > 4 * limit:  # its digits would not print
+        return f"<an integer of {value.bit_length()} bits>"
+    if isinstance(value, (str, bytes, int, float)) and not isinstance(value, bool):
+        text = repr(value[: limit + 1] if isinstance(value, (str, bytes)) else value)
+    else:
+        brief = reprlib.Repr()
+        brief.maxstring = brief.maxother = limit
+        brief.maxlist = brief.maxtuple = brief.maxdict = brief.maxset = 8
+        brief.maxlevel = 3
+        text = brief.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class SimulationError(RuntimeError):

@@ -82,6 +82,8 @@ def loads_yaml(text: str, where: str = "YAML"):
         raise _yaml_error(exc, where) from None
     except RecursionError:
         raise InputError("YAML nesting", "too deep to build", f"at most {MAX_DEPTH} levels", where) from None
+    except ValueError as exc:  # a scalar PyYAML cannot build (an integer of over 4300 digits)
+        raise InputError("YAML", str(exc)[:80], "values of a sensible size", where) from None
 
 
 def _yaml_error(exc: yaml.YAMLError, where: str) -> InputError:

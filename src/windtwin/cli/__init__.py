@@ -2,7 +2,9 @@
 
 Each sub-command lives in its own module of this package and exposes
 `register(subparsers)`, which adds its parser and sets `func(args) -> int`. A user's
-mistake (`InputError`) is printed as one line and exits with status 2, never a traceback.
+mistake is printed as one line and exits with status 2, never a traceback: an `InputError`
+raised while running, and a usage error of the parser (`Parser`), whose numbers are read by
+`windtwin.bounds.cli_number` against the one table of bounds.
 """
 
 from __future__ import annotations
@@ -27,8 +29,22 @@ COMMAND_MODULES = (
 )
 
 
+ERROR_CHARS = 400  # a usage error quotes the value it refuses: never more than this
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage error is one line, `prog: error: message`, exit status 2
+    (`--help` shows the usage). Sub-parsers are of the same class."""
+
+    def error(self, message: str):
+        message = " ".join(message.split())
+        if len(message) > ERROR_CHARS:
+            message = message[: ERROR_CHARS - 3] + "..."
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="windtwin", description=__doc__.splitlines()[0])
+    parser = Parser(prog="windtwin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -49,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, one line printed)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

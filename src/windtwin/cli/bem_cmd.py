@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from windtwin.errors import InputError
+from windtwin.bounds import cli_number
 
 PLOT_PITCH_DEG = (0.0, 2.0, 4.0, 6.0, 10.0)
 PLOT_TSR = np.arange(2.0, 14.01, 0.5)
@@ -26,41 +26,25 @@ def register(sub) -> None:
     src.add_argument("--preset", default=None, help="turbine preset (default nrel5mw)")
     src.add_argument("--file", default=None, help="windtwin turbine YAML file")
     op = p.add_mutually_exclusive_group(required=True)
-    op.add_argument("--tsr", type=float, help="tip-speed ratio omega R cos(cone) / U")
-    op.add_argument("--rpm", type=float, help="rotor speed (rpm)")
-    p.add_argument("--pitch", type=float, default=0.0, help="collective blade pitch (deg, + to feather)")
-    p.add_argument("--wind", type=float, default=8.0, help="wind speed (m/s), default 8")
-    p.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default the turbine's")
-    p.add_argument("--n-elements", type=int, default=3, help="lumped blade elements (default 3)")
-    p.add_argument("--n-stations", type=int, default=None, help="BEM stations (default: the turbine's)")
+    op.add_argument("--tsr", type=cli_number("tip_speed_ratio"), help="tip-speed ratio omega R cos(cone) / U")
+    op.add_argument("--rpm", type=cli_number("rotor_speed_rpm"), help="rotor speed (rpm)")
+    p.add_argument("--pitch", type=cli_number("pitch_deg"), default=0.0,
+                   help="collective blade pitch (deg, + to feather)")
+    p.add_argument("--wind", type=cli_number("wind_speed"), default=8.0, help="wind speed (m/s), default 8")
+    p.add_argument("--rho", type=cli_number("air_density"), default=None,
+                   help="air density (kg/m^3), default the turbine's")
+    p.add_argument("--n-elements", type=cli_number("elements"), default=3, help="lumped blade elements (default 3)")
+    p.add_argument("--n-stations", type=cli_number("bem_stations"), default=None,
+                   help="BEM stations (default: the turbine's)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", default=None, metavar="DIR", help="write PNG plots to DIR")
     p.set_defaults(func=run_bem)
 
 
-def _finite(name: str, value: float | None, expected: str) -> float | None:
-    if value is not None and not math.isfinite(value):
-        raise InputError(name, value, expected)
-    return value
-
-
 def operating_point(args, r_disk: float) -> tuple[float, float, float]:
-    """(wind m/s, omega rad/s, pitch rad) from the command-line values, checked."""
-    wind = _finite("--wind", args.wind, "a finite wind speed >= 0 m/s")
-    if wind < 0:
-        raise InputError("--wind", wind, "a finite wind speed >= 0 m/s")
-    pitch_deg = _finite("--pitch", args.pitch, "a pitch angle within +-90 deg")
-    if abs(pitch_deg) > 90.0:
-        raise InputError("--pitch", pitch_deg, "a pitch angle within +-90 deg")
-    if args.tsr is not None:
-        tsr = _finite("--tsr", args.tsr, "a finite tip-speed ratio >= 0")
-        if tsr < 0:
-            raise InputError("--tsr", tsr, "a finite tip-speed ratio >= 0")
-        omega = tsr * wind / r_disk
-    else:
-        rpm = _finite("--rpm", args.rpm, "a finite rotor speed (rpm)")
-        omega = rpm * math.pi / 30.0
-    return wind, omega, math.radians(pitch_deg)
+    """(wind m/s, omega rad/s, pitch rad) from the command-line values (checked by their types)."""
+    omega = args.tsr * args.wind / r_disk if args.tsr is not None else args.rpm * math.pi / 30.0
+    return args.wind, omega, math.radians(args.pitch)
 
 
 def run_bem(args) -> int:
@@ -70,7 +54,6 @@ def run_bem(args) -> int:
     turbine = load(args.file if args.file else (args.preset or DEFAULT_PRESET))
     bem = BEM(turbine, n_elements=args.n_elements, n_stations=args.n_stations)
     wind, omega, pitch = operating_point(args, bem.r_disk)
-    _finite("--rho", args.rho, "a finite air density > 0 kg/m^3")
     result = bem.solve(wind, omega, pitch, 0.0, args.rho)
     summary = result.summary()
     summary["turbine"] = turbine.name

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 
+from windtwin.bounds import cli_number
+
 DEFAULT_BAG = "bags/default.mcap"
 DEFAULT_PLOTS = "out/main"
 
@@ -18,7 +20,7 @@ DEFAULT_PLOTS = "out/main"
 def register(subparsers) -> None:
     p = subparsers.add_parser("main", help="default job: the live ROS 2 twin on the embedded default, recorded and plotted")
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
-    p.add_argument("--duration", type=float, help="simulated seconds (default: the configuration's)")
+    p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (default: the configuration's)")
     p.add_argument("--layout", default="processes", choices=("processes", "single"))
     p.add_argument("--bag", help=f"the MCAP recording (default: outputs.bag, else {DEFAULT_BAG})")
     p.add_argument("--out", metavar="DIR", help=f"folder for the plots (default: outputs.plots, else {DEFAULT_PLOTS})")

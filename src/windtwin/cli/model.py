@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from windtwin.bounds import cli_number
 from windtwin.errors import InputError
 
 MODEL_NAMES = ("blade", "drivetrain", "tower", "turbine")
@@ -34,9 +35,9 @@ def register(subparsers) -> None:
                    help="JSON or YAML file name -> value (or {value: v}); replaces the preset")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="override one parameter (SI units; repeatable)")
-    p.add_argument("--elements", type=int, default=3, metavar="N",
+    p.add_argument("--elements", type=cli_number("elements"), default=3, metavar="N",
                    help="number of blade elements (blade, turbine; default 3)")
-    p.add_argument("--blades", type=int, default=3, metavar="B",
+    p.add_argument("--blades", type=cli_number("n_blades"), default=3, metavar="B",
                    help="number of blades (turbine; default 3)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--dot", metavar="FILE", help="write the causal bond graph as Graphviz DOT")

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 from pathlib import Path
 
+from windtwin.bounds import cli_number
 from windtwin.errors import InputError
 
 
@@ -28,7 +28,7 @@ def register(sub) -> None:
     p = sub.add_parser("stats", help="per channel mean, std, min, max and damage-equivalent load")
     p.add_argument("bags", nargs="+", metavar="RUN.mcap", help="windtwin bags: one block each")
     p.add_argument("--json", action="store_true", help="print JSON {channel: {mean, std, min, max, del, m, unit}}")
-    p.add_argument("--start", type=float, default=0.0, metavar="S", help="statistics from S seconds on")
+    p.add_argument("--start", type=cli_number("time_s"), default=0.0, metavar="S", help="statistics from S seconds on")
     p.add_argument("--channels", action="append", metavar="A,B", help="only these channels (comma separated)")
     p.add_argument("--namespace", help="turbine namespace (default: the first in each bag)")
     p.set_defaults(func=run_stats)
@@ -82,8 +82,6 @@ def run_export(args) -> int:
 def run_stats(args) -> int:
     from windtwin.outputs.stats import channel_stats, format_stats, rounded
 
-    if not math.isfinite(args.start) or args.start < 0:
-        raise InputError("--start", args.start, "a time in seconds >= 0")
     names = channel_names(args.channels)
     blocks = []
     for bag in args.bags:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from types import ModuleType
 
+from windtwin.bounds import cli_number
 from windtwin.errors import InputError
 
 
@@ -67,14 +68,15 @@ def _register_up(sub) -> None:
     p.add_argument("--layout", default="processes", choices=("processes", "single"),
                    help="one process per node, or every node in this process")
     p.add_argument("--namespace", help="namespace of the turbine (default: the config's, /wt1)")
-    p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN")
-    p.add_argument("--duration", type=float, help="simulated seconds (overrides the config)")
+    p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
+    p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
     p.add_argument("--pace", default="max", help="max, realtime or a factor of real time")
     p.add_argument("--record", metavar="FILE.mcap",
                    help="record every twin topic to this MCAP file (default: the config's outputs.bag)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the run (default: the environment's)")
-    p.add_argument("--timeout", type=float, default=2.0,
+    p.add_argument("--domain-id", type=cli_number("domain_id"),
+                   help="ROS_DOMAIN_ID of the run (default: the environment's)")
+    p.add_argument("--timeout", type=cli_number("timeout_s"), default=2.0,
                    help="wall seconds a node waits for an input before it reports it missing (default 2)")
     p.add_argument("--clock-topic", default="/clock",
                    help="where the first turbine publishes simulated time ('' for none); a second twin on "
@@ -92,7 +94,7 @@ def _add_drive_arguments(p) -> None:
                    help="run the twin with these nodes played from the bag (lockstep)")
     p.add_argument("--config", help="configuration of the driven twin")
     p.add_argument("--layout", default="processes", choices=("processes", "single"))
-    p.add_argument("--duration", type=float)
+    p.add_argument("--duration", type=cli_number("duration_s"))
     p.add_argument("--record", metavar="FILE.mcap", help="record the driven twin (default: outputs.bag)")
     p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION")
 

@@ -2,33 +2,28 @@
 
 from __future__ import annotations
 
+import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
+from windtwin.bounds import cli_number
 from windtwin.errors import InputError
-
-
-def _finite_positive(name: str, value: float) -> float:
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(name, value, "a positive, finite number")
-    return value
 
 
 def register(sub) -> None:
     p = sub.add_parser("steady", help="closed-loop steady operating point (or the power curve)")
     p.add_argument("--preset", default="nrel5mw", help="turbine preset or turbine YAML file")
-    p.add_argument("--wind", type=float, help="mean wind speed (m/s)")
+    p.add_argument("--wind", type=cli_number("mean_wind_speed"), help="mean wind speed (m/s)")
     p.add_argument("--curve", action="store_true", help="the whole power curve 3-25 m/s")
-    p.add_argument("--elements", type=int, default=3)
+    p.add_argument("--elements", type=cli_number("elements"), default=3)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", default="out/power_curve", help="folder for the curve's table and plot")
     p.set_defaults(func=run_steady)
 
     p = sub.add_parser("simulate", help="offline run of the twin written to MCAP")
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
-    p.add_argument("--duration", type=float, help="simulated seconds (overrides the config)")
+    p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
     p.add_argument("--out", help="MCAP file to write (default: outputs.bag or bags/simulate.mcap)")
     p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN, stepped together into one bag")
     p.add_argument("--plots", help="folder for PNG plots of the run")
@@ -40,12 +35,12 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="folder for the PNGs")
     p.add_argument("--namespace", help="turbine namespace to plot (default: the first found)")
     p.add_argument("--psd", action="store_true", help="also power spectral densities (Welch) of every channel")
-    p.add_argument("--start", type=float, default=0.0, metavar="S", help="plot from S seconds on")
+    p.add_argument("--start", type=cli_number("time_s"), default=0.0, metavar="S", help="plot from S seconds on")
     p.set_defaults(func=run_plot)
 
     p = sub.add_parser("study", help="coupling study: co-simulation error and energy residual against rate")
     p.add_argument("--out", default="out/study", help="folder for the table and plots")
-    p.add_argument("--duration", type=float, default=20.0)
+    p.add_argument("--duration", type=cli_number("duration_s"), default=20.0)
     p.add_argument("--rates", default="20,50,100,200,500,1000", help="coupling rates in Hz, comma separated")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run_study)
@@ -71,7 +66,6 @@ def run_steady(args) -> int:
         return 0
     if args.wind is None:
         raise InputError("--wind", None, "a mean wind speed in m/s (or --curve)")
-    _finite_positive("--wind", args.wind)
     from windtwin.cosim.steady import steady_row
 
     row = steady_row(plant, args.wind, trim_plant(plant, args.wind))
@@ -138,8 +132,6 @@ def run_simulate(args) -> int:
 def run_plot(args) -> int:
     from windtwin.cosim.plots import plot_bags
 
-    if not math.isfinite(args.start) or args.start < 0:
-        raise InputError("--start", args.start, "a time in seconds >= 0")
     paths = plot_bags(args.bags, args.out, args.namespace, args.psd, args.start,
                       progress=lambda line: print(line, file=sys.stderr))
     for p in paths:
@@ -147,14 +139,17 @@ def run_plot(args) -> int:
     return 0
 
 
+def _rate(text: str) -> float:
+    try:
+        return cli_number("rate_hz")(text)
+    except argparse.ArgumentTypeError as exc:
+        raise InputError("--rates", text, str(exc).split("expected ", 1)[-1]) from None
+
+
 def run_study(args) -> int:
     from windtwin.cosim.study import coupling_study, write_study
 
-    try:
-        rates = [float(r) for r in args.rates.split(",") if r.strip()]
-    except ValueError:
-        raise InputError("--rates", args.rates, "comma-separated rates in Hz") from None
-    _finite_positive("--duration", args.duration)
+    rates = [_rate(r) for r in args.rates.split(",") if r.strip()]
     rows = coupling_study(rates, args.duration)
     paths = write_study(rows, args.out)
     if args.json:

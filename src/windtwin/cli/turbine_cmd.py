@@ -3,9 +3,9 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
+from windtwin.bounds import cli_number
 from windtwin.errors import InputError
 
 
@@ -51,21 +51,11 @@ def _run_import(args) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--elements = {text!r}: expected an integer from 1 to 50") from None
-    if not 1 <= value <= 50:
-        raise argparse.ArgumentTypeError(f"--elements = {value}: expected an integer from 1 to 50")
-    return value
-
-
 def register(subparsers) -> None:
     turbine = subparsers.add_parser("turbine", help="reduced lumped parameters and frequencies of a turbine")
     turbine.add_argument("--preset", choices=("nrel5mw", "iea15mw", "paper"), help="preset (default nrel5mw)")
     turbine.add_argument("--file", help="windtwin turbine YAML file")
-    turbine.add_argument("--elements", type=_positive_int, default=3, help="blade elements (default 3)")
+    turbine.add_argument("--elements", type=cli_number("elements"), default=3, help="blade elements (default 3)")
     turbine.add_argument("--json", action="store_true", help="print JSON")
     turbine.set_defaults(func=_run_turbine)
 
@@ -74,9 +64,9 @@ def register(subparsers) -> None:
     imp.add_argument("source", help="OpenFAST .fst main file or windIO turbine YAML")
     imp.add_argument("--out", required=True, help="windtwin turbine YAML to write")
     imp.add_argument("--name", help="turbine name (default from the source)")
-    imp.add_argument("--rated-wind", type=float, default=0.0, help="rated wind speed m/s (0: unknown)")
-    imp.add_argument("--cut-in", type=float, default=3.0, help="cut-in wind speed m/s (OpenFAST)")
-    imp.add_argument("--cut-out", type=float, default=25.0, help="cut-out wind speed m/s (OpenFAST)")
-    imp.add_argument("--rated-power", type=float, default=None,
+    imp.add_argument("--rated-wind", type=cli_number("wind_speed"), default=0.0, help="rated wind speed m/s (0: unknown)")
+    imp.add_argument("--cut-in", type=cli_number("wind_speed"), default=3.0, help="cut-in wind speed m/s (OpenFAST)")
+    imp.add_argument("--cut-out", type=cli_number("wind_speed"), default=25.0, help="cut-out wind speed m/s (OpenFAST)")
+    imp.add_argument("--rated-power", type=cli_number("power_w"), default=None,
                      help="rated power W (OpenFAST; default ROSCO DISCON.IN VS_RtPwr)")
     imp.set_defaults(func=_run_import)

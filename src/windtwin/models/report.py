@@ -16,14 +16,15 @@ a value came from (`--set`, `--params`, `--elements`, `--blades`), the way users
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
+from windtwin.bounds import check
 from windtwin.errors import InputError
+from windtwin.yamlio import load_yaml, short
 
 _KIND_WORDS = {"I": "mass or inertia", "C": "compliance or stiffness", "TF": "ratio or modulus",
                "GY": "gyrator modulus", "R": "damping coefficient"}
@@ -42,31 +43,28 @@ def parameter_kinds(graph) -> dict:
     return kinds
 
 
+PARAMS_MAX_BYTES = 1024 * 1024  # a parameter file is a few dozen numbers
+
+
 def _number(field: str, text) -> float:
+    """A parameter's value: a number whose magnitude is within the `model_parameter` bound."""
     try:
         value = float(text)
-    except (TypeError, ValueError):
-        raise InputError(field, text, "a number (SI units)") from None
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(field, short(text), "a number (SI units)") from None
     if not math.isfinite(value):
         raise InputError(field, text, "a finite number")
+    check("model_parameter", abs(value), field)
     return value
 
 
 def read_params_file(path: str) -> dict:
-    """name -> value from a JSON or YAML mapping (a value may be {value: v, unit: ...})."""
+    """name -> value from a JSON or YAML mapping (a value may be {value: v, unit: ...}), read
+    within windtwin.yamlio's limits (JSON is YAML, so one bounded reader takes both)."""
     p = Path(path)
     if not p.is_file():
         raise InputError("--params", path, "an existing JSON or YAML file")
-    text = p.read_text()
-    try:
-        if p.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            import yaml
-
-            data = yaml.safe_load(text)
-    except Exception as exc:  # noqa: BLE001 - any parse error is the user's file
-        raise InputError("--params", path, f"valid JSON/YAML ({exc.__class__.__name__})") from None
+    data = load_yaml(p, "--params", max_bytes=PARAMS_MAX_BYTES)
     if not isinstance(data, dict):
         raise InputError("--params", path, "a mapping parameter name -> value")
     out = {}
@@ -185,6 +183,9 @@ def model_report(model: str, preset: str = "paper", n_elements: int = 3, n_blade
     params = resolve_parameters(model, preset, n_elements, overrides or {}, params_file, names, kinds)
     values = {k: v["value"] for k, v in params.items()}
     num = ss.numeric(values)
+    if not np.isfinite(num.A).all():
+        raise InputError("parameters", short(values), "values whose state matrix is finite "
+                         "(a ratio of two of them overflows float64)")
     freqs, zetas = modes(num.A)
     comparison = lagrange_compare.check(model, n_elements=n_elements, n_blades=n_blades)
     structural = graph.structural()

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from windtwin import bounds
 from windtwin.errors import InputError
 
 FORMAT = "windtwin-turbine 1"
@@ -26,72 +27,73 @@ class Field:
     constraint: str  # "any", ">0", ">=0", "0..1", "(0,1]", "increasing", "increasing>=0"
     doc: str
     required: bool = True
+    bound: str = ""  # the plausible range, a name in windtwin.bounds (numbers only)
 
 
 FIELDS: dict[str, Field] = {
     "format": Field("-", "str", "any", f"file format tag, '{FORMAT}'"),
     "name": Field("-", "str", "any", "turbine name"),
     "source": Field("-", "str", "any", "where the data come from (package, file, report)", False),
-    "n_blades": Field("-", "int", ">0", "number of blades"),
-    "hub_radius": Field("m", "float", ">0", "rotor axis to blade root"),
-    "tip_radius": Field("m", "float", ">0", "rotor axis to blade tip"),
-    "hub_height": Field("m", "float", ">0", "ground to rotor centre"),
-    "precone": Field("rad", "float", "any", "blade cone angle (negative: upwind, as ElastoDyn)"),
-    "shaft_tilt": Field("rad", "float", "any", "shaft tilt (ElastoDyn sign)"),
-    "overhang": Field("m", "float", "any", "yaw axis to rotor apex (negative: upwind)"),
-    "hub_mass": Field("kg", "float", ">=0", "hub mass"),
-    "nacelle_mass": Field("kg", "float", ">=0", "nacelle mass"),
-    "yaw_bearing_mass": Field("kg", "float", ">=0", "yaw bearing mass at the tower top", False),
-    "air_density": Field("kg/m^3", "float", ">0", "air density", False),
-    "published_frequencies": Field("Hz", "map", ">0", "published natural frequencies", False),
-    "blade_aero.r": Field("m", "array", "increasing", "station radius from the rotor axis"),
-    "blade_aero.chord": Field("m", "array", ">0", "chord"),
-    "blade_aero.twist": Field("rad", "array", "any", "twist, positive towards feather"),
+    "n_blades": Field("-", "int", ">0", "number of blades", bound="n_blades"),
+    "hub_radius": Field("m", "float", ">0", "rotor axis to blade root", bound="radius_m"),
+    "tip_radius": Field("m", "float", ">0", "rotor axis to blade tip", bound="radius_m"),
+    "hub_height": Field("m", "float", ">0", "ground to rotor centre", bound="hub_height_m"),
+    "precone": Field("rad", "float", "any", "blade cone angle (negative: upwind, as ElastoDyn)", bound="angle_rad"),
+    "shaft_tilt": Field("rad", "float", "any", "shaft tilt (ElastoDyn sign)", bound="angle_rad"),
+    "overhang": Field("m", "float", "any", "yaw axis to rotor apex (negative: upwind)", bound="overhang_m"),
+    "hub_mass": Field("kg", "float", ">=0", "hub mass", bound="mass_kg"),
+    "nacelle_mass": Field("kg", "float", ">=0", "nacelle mass", bound="mass_kg"),
+    "yaw_bearing_mass": Field("kg", "float", ">=0", "yaw bearing mass at the tower top", False, bound="mass_kg"),
+    "air_density": Field("kg/m^3", "float", ">0", "air density", False, bound="air_density"),
+    "published_frequencies": Field("Hz", "map", ">0", "published natural frequencies", False, bound="frequency_hz"),
+    "blade_aero.r": Field("m", "array", "increasing", "station radius from the rotor axis", bound="station_m"),
+    "blade_aero.chord": Field("m", "array", ">0", "chord", bound="chord_m"),
+    "blade_aero.twist": Field("rad", "array", "any", "twist, positive towards feather", bound="angle_rad"),
     "blade_aero.airfoil": Field("-", "names", "any", "airfoil name at each station (a key of airfoils)"),
-    "blade_structure.span": Field("m", "array", "increasing>=0", "distance from the blade root"),
-    "blade_structure.mass": Field("kg/m", "array", ">0", "mass per unit length"),
-    "blade_structure.flap_stiffness": Field("N m^2", "array", ">0", "flapwise EI"),
-    "blade_structure.edge_stiffness": Field("N m^2", "array", ">0", "edgewise EI"),
-    "blade_structure.damping_ratio": Field("-", "float", "0..1", "1st flap mode damping, fraction of critical"),
-    "tower.height": Field("m", "array", "increasing>=0", "elevation above the tower base"),
-    "tower.mass": Field("kg/m", "array", ">0", "mass per unit length"),
-    "tower.fa_stiffness": Field("N m^2", "array", ">0", "fore-aft EI"),
-    "tower.damping_ratio": Field("-", "float", "0..1", "1st fore-aft mode damping, fraction of critical"),
-    "drivetrain.gearbox_ratio": Field("-", "float", ">0", "gearbox ratio n_g (1: direct drive)"),
-    "drivetrain.generator_inertia": Field("kg m^2", "float", ">0", "generator inertia about the HSS (J_g)"),
-    "drivetrain.hub_inertia": Field("kg m^2", "float", ">=0", "hub inertia about the shaft"),
-    "drivetrain.shaft_stiffness": Field("N m/rad", "float", ">0", "LSS-equivalent torsional spring (K_ls)"),
-    "drivetrain.shaft_damping": Field("N m s/rad", "float", ">=0", "LSS-equivalent torsional damper (B_ls)"),
-    "drivetrain.generator_efficiency": Field("-", "float", "(0,1]", "generator efficiency"),
-    "drivetrain.rotor_inertia": Field("kg m^2", "float", ">=0", "hub + blades about the shaft (0: compute)", False),
-    "drivetrain.rotor_damping": Field("N m s/rad", "float", ">=0", "B_r, rotor bearing friction (LSS)", False),
-    "drivetrain.gearbox_damping": Field("N m s/rad", "float", ">=0", "R_g, gearbox friction (LSS)", False),
-    "drivetrain.generator_damping": Field("N m s/rad", "float", ">=0", "B_g, generator friction (HSS)", False),
-    "drivetrain.gearbox_inertia_lss": Field("kg m^2", "float", ">=0", "J_G1 (0: small default)", False),
-    "drivetrain.gearbox_inertia_hss": Field("kg m^2", "float", ">=0", "J_G2 (0: small default)", False),
-    "drivetrain.hss_stiffness": Field("N m/rad", "float", ">=0", "K_hs (0: stiff default)", False),
-    "drivetrain.hss_damping": Field("N m s/rad", "float", ">=0", "B_hs (used when K_hs is given)", False),
-    "operation.rated_power": Field("W", "float", ">0", "rated electrical power"),
-    "operation.rated_rotor_speed": Field("rad/s", "float", ">0", "rated rotor speed"),
-    "operation.cut_in": Field("m/s", "float", ">=0", "cut-in wind speed"),
-    "operation.rated_wind": Field("m/s", "float", ">=0", "rated wind speed (0: unknown)"),
-    "operation.cut_out": Field("m/s", "float", ">0", "cut-out wind speed"),
-    "operation.min_rotor_speed": Field("rad/s", "float", ">=0", "minimum rotor speed", False),
+    "blade_structure.span": Field("m", "array", "increasing>=0", "distance from the blade root", bound="station_m"),
+    "blade_structure.mass": Field("kg/m", "array", ">0", "mass per unit length", bound="mass_per_length"),
+    "blade_structure.flap_stiffness": Field("N m^2", "array", ">0", "flapwise EI", bound="bending_stiffness"),
+    "blade_structure.edge_stiffness": Field("N m^2", "array", ">0", "edgewise EI", bound="bending_stiffness"),
+    "blade_structure.damping_ratio": Field("-", "float", "0..1", "1st flap mode damping, fraction of critical", bound="damping_ratio"),
+    "tower.height": Field("m", "array", "increasing>=0", "elevation above the tower base", bound="tower_station_m"),
+    "tower.mass": Field("kg/m", "array", ">0", "mass per unit length", bound="mass_per_length"),
+    "tower.fa_stiffness": Field("N m^2", "array", ">0", "fore-aft EI", bound="bending_stiffness"),
+    "tower.damping_ratio": Field("-", "float", "0..1", "1st fore-aft mode damping, fraction of critical", bound="damping_ratio"),
+    "drivetrain.gearbox_ratio": Field("-", "float", ">0", "gearbox ratio n_g (1: direct drive)", bound="gearbox_ratio"),
+    "drivetrain.generator_inertia": Field("kg m^2", "float", ">0", "generator inertia about the HSS (J_g)", bound="inertia"),
+    "drivetrain.hub_inertia": Field("kg m^2", "float", ">=0", "hub inertia about the shaft", bound="inertia"),
+    "drivetrain.shaft_stiffness": Field("N m/rad", "float", ">0", "LSS-equivalent torsional spring (K_ls)", bound="torsional_stiffness"),
+    "drivetrain.shaft_damping": Field("N m s/rad", "float", ">=0", "LSS-equivalent torsional damper (B_ls)", bound="torsional_damping"),
+    "drivetrain.generator_efficiency": Field("-", "float", "(0,1]", "generator efficiency", bound="efficiency"),
+    "drivetrain.rotor_inertia": Field("kg m^2", "float", ">=0", "hub + blades about the shaft (0: compute)", False, bound="inertia"),
+    "drivetrain.rotor_damping": Field("N m s/rad", "float", ">=0", "B_r, rotor bearing friction (LSS)", False, bound="torsional_damping"),
+    "drivetrain.gearbox_damping": Field("N m s/rad", "float", ">=0", "R_g, gearbox friction (LSS)", False, bound="torsional_damping"),
+    "drivetrain.generator_damping": Field("N m s/rad", "float", ">=0", "B_g, generator friction (HSS)", False, bound="torsional_damping"),
+    "drivetrain.gearbox_inertia_lss": Field("kg m^2", "float", ">=0", "J_G1 (0: small default)", False, bound="inertia"),
+    "drivetrain.gearbox_inertia_hss": Field("kg m^2", "float", ">=0", "J_G2 (0: small default)", False, bound="inertia"),
+    "drivetrain.hss_stiffness": Field("N m/rad", "float", ">=0", "K_hs (0: stiff default)", False, bound="torsional_stiffness"),
+    "drivetrain.hss_damping": Field("N m s/rad", "float", ">=0", "B_hs (used when K_hs is given)", False, bound="torsional_damping"),
+    "operation.rated_power": Field("W", "float", ">0", "rated electrical power", bound="power_w"),
+    "operation.rated_rotor_speed": Field("rad/s", "float", ">0", "rated rotor speed", bound="rotor_speed"),
+    "operation.cut_in": Field("m/s", "float", ">=0", "cut-in wind speed", bound="wind_speed"),
+    "operation.rated_wind": Field("m/s", "float", ">=0", "rated wind speed (0: unknown)", bound="wind_speed"),
+    "operation.cut_out": Field("m/s", "float", ">0", "cut-out wind speed", bound="wind_speed"),
+    "operation.min_rotor_speed": Field("rad/s", "float", ">=0", "minimum rotor speed", False, bound="rotor_speed"),
     "airfoils": Field("-", "map", "any", "airfoil name -> {thickness, source, polars}"),
 }
 
 # Per-airfoil fields, checked for every entry of `airfoils`.
 AIRFOIL_FIELDS: dict[str, Field] = {
-    "thickness": Field("-", "float", ">=0", "relative thickness t/c (0: unknown)", False),
+    "thickness": Field("-", "float", ">=0", "relative thickness t/c (0: unknown)", False, bound="thickness"),
     "source": Field("-", "str", "any", "origin of the polar", False),
     "polars": Field("-", "list", "any", "one or more tables"),
 }
 POLAR_FIELDS: dict[str, Field] = {
-    "re": Field("-", "float", ">=0", "Reynolds number (0: unknown)", False),
-    "alpha": Field("rad", "array", "increasing", "angle of attack"),
-    "cl": Field("-", "array", "any", "lift coefficient"),
-    "cd": Field("-", "array", ">=0", "drag coefficient"),
-    "cm": Field("-", "array", "any", "pitching-moment coefficient (zeros if not given)"),
+    "re": Field("-", "float", ">=0", "Reynolds number (0: unknown)", False, bound="reynolds"),
+    "alpha": Field("rad", "array", "increasing", "angle of attack", bound="polar_angle_rad"),
+    "cl": Field("-", "array", "any", "lift coefficient", bound="lift_coefficient"),
+    "cd": Field("-", "array", ">=0", "drag coefficient", bound="drag_coefficient"),
+    "cm": Field("-", "array", "any", "pitching-moment coefficient (zeros if not given)", bound="moment_coefficient"),
 }
 
 SAME_LENGTH = {
@@ -121,6 +123,8 @@ def _check_number(value, name: str, field: Field, where: str, integer: bool = Fa
     if not math.isfinite(value):
         raise InputError(name, value, "a finite number", where)
     _check_constraint(float(value), name, field, where)
+    if field.bound:
+        bounds.check(field.bound, value, name, where)
     return value
 
 
@@ -145,6 +149,8 @@ def _check_array(value, name: str, field: Field, where: str) -> np.ndarray:
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
             raise InputError(f"{name}[{index}]", item, f"a finite number in {field.unit}", where)
         _check_constraint(float(item), f"{name}[{index}]", field, where)
+        if field.bound:
+            bounds.check(field.bound, item, f"{name}[{index}]", where)
     array = np.asarray(value, dtype=float)
     if field.constraint.startswith("increasing") and len(array) > 1:
         steps = np.diff(array)
@@ -272,15 +278,22 @@ def validate(data, where: str = "") -> None:
 
 
 def markdown_table() -> str:
-    """The field table as Markdown (for docs/turbines.md)."""
-    lines = ["| field | unit | type | constraint | required | meaning |", "| --- | --- | --- | --- | --- | --- |"]
-    for name, field in FIELDS.items():
-        lines.append(f"| `{name}` | {field.unit} | {field.kind} | {field.constraint} | "
+    """The field table as Markdown (for docs/turbines.md); `bound` names the range of
+    windtwin.bounds the values must lie in."""
+    lines = ["| field | unit | type | constraint | bound | required | meaning |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = [(name, f) for name, f in FIELDS.items()]
+    rows += [(f"airfoils.<name>.{name}", f) for name, f in AIRFOIL_FIELDS.items()]
+    rows += [(f"airfoils.<name>.polars[k].{name}", f) for name, f in POLAR_FIELDS.items()]
+    for name, field in rows:
+        limit = _bound_text(field.bound)
+        lines.append(f"| `{name}` | {field.unit} | {field.kind} | {field.constraint} | {limit} | "
                      f"{'yes' if field.required else 'no'} | {field.doc} |")
-    for name, field in AIRFOIL_FIELDS.items():
-        lines.append(f"| `airfoils.<name>.{name}` | {field.unit} | {field.kind} | {field.constraint} | "
-                     f"{'yes' if field.required else 'no'} | {field.doc} |")
-    for name, field in POLAR_FIELDS.items():
-        lines.append(f"| `airfoils.<name>.polars[k].{name}` | {field.unit} | {field.kind} | "
-                     f"{field.constraint} | {'yes' if field.required else 'no'} | {field.doc} |")
     return "\n".join(lines)
+
+
+def _bound_text(name: str) -> str:
+    if not name:
+        return ""
+    b = bounds.bound(name)
+    return f"{'(' if b.lo_open else '['}{b.lo:g}, {b.hi:g}]"

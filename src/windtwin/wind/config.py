@@ -34,8 +34,9 @@ from typing import Mapping
 
 import numpy as np
 
+from windtwin import bounds
 from windtwin.errors import InputError
-from windtwin.wind.base import Ramp, Steady, Step, WindInput, require_finite
+from windtwin.wind.base import Ramp, Steady, Step, WindInput
 from windtwin.wind.field import RotorAverage, UniformField, UniformWindFileField, WindField
 from windtwin.wind.files import FileWind
 from windtwin.wind.full_field import FullField
@@ -70,6 +71,12 @@ def _flag(field: str, value: object) -> bool:
     raise InputError(field, value, "true or false")
 
 
+def _sign(value: object) -> float:
+    if isinstance(value, bool) or value not in (1, -1):
+        raise InputError("wind.sign", value, "+1 or -1 (the direction of the gust's change)")
+    return float(value)
+
+
 def parse(config: Mapping[str, object]) -> tuple[str, dict]:
     """The wind type and its checked values (defaults filled in), without building anything.
 
@@ -92,46 +99,38 @@ def parse(config: Mapping[str, object]) -> tuple[str, dict]:
             raise InputError(f"wind.{key}", None, f"a value (required for wind type '{kind}')")
     c = dict(config)
 
-    def num(key: str, default: float | None = None, **checks) -> float:
-        return require_finite(f"wind.{key}", c.get(key, default), **checks)
+    def num(key: str, bound: str, default: float | None = None) -> float:
+        return bounds.check(bound, c.get(key, default), f"wind.{key}")
 
+    shear = {} if "shear_exponent" not in c else {"shear_exponent": num("shear_exponent", "shear_exponent")}
     if kind == "steady":
-        return kind, {"speed": num("speed", nonnegative=True), **({} if "shear_exponent" not in c else
-                                                                  {"shear_exponent": num("shear_exponent")})}
+        return kind, {"speed": num("speed", "wind_speed"), **shear}
     if kind in ("step", "ramp"):
-        values = {"speed": num("speed", nonnegative=True),
-                  "final_speed": num("final_speed", nonnegative=True), "t_start": num("t_start", 0.0)}
+        values = {"speed": num("speed", "wind_speed"), "final_speed": num("final_speed", "wind_speed"),
+                  "t_start": num("t_start", "time_s", 0.0)}
         if kind == "ramp":
-            values["duration"] = num("duration", 10.0, positive=True)
-        if "shear_exponent" in c:
-            values["shear_exponent"] = num("shear_exponent")
-        return kind, values
-    shear = {} if "shear_exponent" not in c else {"shear_exponent": num("shear_exponent")}
+            values["duration"] = num("duration", "duration_s", 10.0)
+        return kind, {**values, **shear}
     if kind == "file":
         return kind, {"path": str(c["path"]), "format": _file_format(c),
                       "time_column": c.get("time_column"), "speed_column": c.get("speed_column"), **shear}
 
     values = {"iec_class": str(c.get("iec_class", "I")),
               "turbulence_category": str(c.get("turbulence_category", "B")),
-              "v_ref": None if "v_ref" not in c else num("v_ref", positive=True),
-              "i_ref": None if "i_ref" not in c else num("i_ref", positive=True),
-              "speed": num("speed", positive=True)}
-    if "shear_exponent" in c:
-        values["shear_exponent"] = num("shear_exponent")
+              "v_ref": None if "v_ref" not in c else num("v_ref", "mean_wind_speed"),
+              "i_ref": None if "i_ref" not in c else num("i_ref", "turbulence_intensity"),
+              "speed": num("speed", "mean_wind_speed"), **shear}
     if kind in ("eog", "ecd", "edc", "ews"):
-        values.update(t_start=num("t_start", 0.0), period=num("period", PERIODS[kind]))
+        values.update(t_start=num("t_start", "time_s", 0.0), period=num("period", "gust_period_s", PERIODS[kind]))
         if kind != "eog":
-            values["sign"] = num("sign", 1.0)
+            values["sign"] = _sign(c.get("sign", 1.0))
         if kind == "ecd":
-            values["gust"] = num("gust", 15.0)
+            values["gust"] = num("gust", "wind_speed", 15.0)
         if kind == "ews":
             values["orientation"] = str(c.get("orientation", "vertical"))
         return kind, values
-    seed = c.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError("wind.seed", seed, "an integer >= 0")
-    values.update(seed=seed, duration=num("duration", 600.0, positive=True),
-                  dt=num("dt", 0.05, positive=True),
+    values.update(seed=bounds.check("seed", c.get("seed", 0), "wind.seed"),
+                  duration=num("duration", "duration_s", 600.0), dt=num("dt", "record_dt_s", 0.05),
                   random_amplitudes=_flag("wind.random_amplitudes", c.get("random_amplitudes", False)),
                   scale_to_sigma=_flag("wind.scale_to_sigma", c.get("scale_to_sigma", False)))
     return kind, values

@@ -17,16 +17,21 @@ the exact figure). With `random_amplitudes` the amplitudes are Rayleigh distribu
 rescaled to the target standard deviation (like TurbSim's ScaleIEC option).
 
 Between samples the record is linearly interpolated; time wraps around the record length
-(the record is periodic), so any t, negative or beyond T, has a speed.
+(the record is periodic), so any t, negative or beyond T, has a speed. A record is at most
+MAX_SAMPLES long (windtwin.bounds `record_samples`, 58 h at 0.05 s): a longer duration asked
+for by a run (one record covers the run) repeats it, so memory stays bounded however long it is.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from windtwin.bounds import bound
 from windtwin.errors import InputError
 from windtwin.wind.base import WindInput, require_finite
 from windtwin.wind.iec import IECSite
+
+MAX_SAMPLES = int(bound("record_samples").hi)  # the record's memory bound (windtwin.bounds)
 
 
 def kaimal_psd(f: np.ndarray, sigma: float, length_scale: float, mean_speed: float) -> np.ndarray:
@@ -60,7 +65,7 @@ class KaimalTurbulence(WindInput):
         n = int(round(self.duration / self.dt))
         if n < 4:
             raise InputError("duration", duration, f"at least 4 steps of dt = {self.dt:g} s")
-        n += n % 2
+        n = min(n + n % 2, MAX_SAMPLES)  # a longer run repeats the (periodic) record
         self.n_samples = n
         self.period = n * self.dt
         self.fluctuation = self._synthesize()

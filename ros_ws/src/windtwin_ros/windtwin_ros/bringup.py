@@ -143,6 +143,21 @@ def plan_turbines(config=None, *, namespace: str | None = None, turbines: int | 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+def _check_numbers(timeout_s: float, domain_id: int | None) -> None:
+    """The bring-up's own numbers within their bounds (windtwin.bounds); the domain given, else
+    the environment's, so that Fast DDS never sees one it cannot map to ports."""
+    from windtwin import bounds
+
+    bounds.check("timeout_s", timeout_s, "--timeout")
+    if domain_id is not None:
+        bounds.check("domain_id", domain_id, "--domain-id")
+        return
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if text:
+        value = int(text) if text.isdigit() else text
+        bounds.check("domain_id", value, "ROS_DOMAIN_ID")
+
+
 def ros_env(domain_id: int | None) -> dict[str, str]:
     env = dict(os.environ)
     if domain_id is not None:
@@ -290,6 +305,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     if layout not in LAYOUTS:
         raise InputError("--layout", layout, " or ".join(LAYOUTS))
     parse_pace(pace)
+    _check_numbers(timeout_s, domain_id)
     drive = dict(drive or {})
     bring = plan_turbines(config, namespace=namespace, turbines=turbines, duration=duration, record=record,
                           overwrite=overwrite, twin_factory=twin_factory)

@@ -16,6 +16,8 @@ import json
 import sys
 from typing import Callable
 
+from windtwin.bounds import cli_number
+from windtwin.cli import Parser
 from windtwin.errors import InputError
 
 MONITOR_DESCRIPTION = ("Live dashboard: rotor and generator speed, power, pitch, tower-top and "
@@ -37,17 +39,6 @@ def require_rclpy() -> None:
                          "/opt/ros/jazzy/setup.bash)") from None
 
 
-def positive_seconds(text: str) -> float:
-    """argparse type for seconds (argparse reports the ValueError as a one-line usage error)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise InputError("seconds", text, "a positive, finite number of seconds")
-    return value
-
-
 # -- monitor and topics ----------------------------------------------------------------------
 
 def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
@@ -56,15 +47,15 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--once", action="store_true",
                    help="wait until every twin topic was seen once, print, exit (1 on timeout)")
     p.add_argument("--json", action="store_true", help="JSON instead of text")
-    p.add_argument("--timeout", type=positive_seconds, default=10.0,
+    p.add_argument("--timeout", type=cli_number("wall_s"), default=10.0,
                    help="--once: give up after S seconds (default 10)")
-    p.add_argument("--refresh", type=positive_seconds, default=0.5, help="redraw period, s (default 0.5)")
-    p.add_argument("--duration", type=positive_seconds, default=None, help="stop after S seconds")
+    p.add_argument("--refresh", type=cli_number("refresh_s"), default=0.5, help="redraw period, s (default 0.5)")
+    p.add_argument("--duration", type=cli_number("wall_s"), default=None, help="stop after S seconds")
     p.add_argument("--foxglove", action="store_true",
                    help="run the Foxglove WebSocket bridge instead of the dashboard")
     p.add_argument("--host", default="127.0.0.1",
                    help="--foxglove: address to bind (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8765, help="--foxglove: TCP port (default 8765)")
+    p.add_argument("--port", type=cli_number("port"), default=8765, help="--foxglove: TCP port (default 8765)")
 
 
 def run_monitor(args: argparse.Namespace) -> int:
@@ -85,7 +76,7 @@ def run_monitor(args: argparse.Namespace) -> int:
 def add_topics_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin topics`."""
     p.add_argument("--namespace", default=None, help="only topics under this namespace")
-    p.add_argument("--duration", type=positive_seconds, default=2.0,
+    p.add_argument("--duration", type=cli_number("wall_s"), default=2.0,
                    help="measuring window, s (default 2)")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
 
@@ -122,10 +113,10 @@ def add_record_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-a", "--all", action="store_true", help="every topic, including those that appear later")
     p.add_argument("-o", "--output", required=True, help="MCAP file to write")
     p.add_argument("--wall-time", action="store_true", help="log time = receive time (default: simulated time)")
-    p.add_argument("--duration", type=float, default=0.0,
+    p.add_argument("--duration", type=cli_number("wall_or_zero_s"), default=0.0,
                    help="stop after this many wall seconds (0: until SIGINT)")
     p.add_argument("--overwrite", action="store_true")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    p.add_argument("--domain-id", type=cli_number("domain_id"), help="ROS_DOMAIN_ID (default: the environment's)")
 
 
 def run_record(args: argparse.Namespace) -> int:
@@ -141,12 +132,12 @@ def run_record(args: argparse.Namespace) -> int:
 def add_play_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin replay` (play mode) and `windtwin_replay` (`ros2 bag play`'s)."""
     p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0, help="factor on the recorded pace (default 1)")
+    p.add_argument("--rate", type=cli_number("play_rate"), default=1.0, help="factor on the recorded pace (default 1)")
     p.add_argument("--loop", action="store_true", help="start over at the end")
     p.add_argument("--topics", nargs="+", help="play only these topics")
-    p.add_argument("--start-offset", type=float, default=0.0, help="seconds after the bag's start")
+    p.add_argument("--start-offset", type=cli_number("time_s"), default=0.0, help="seconds after the bag's start")
     p.add_argument("--clock", action="store_true", help="publish /clock from the log time")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    p.add_argument("--domain-id", type=cli_number("domain_id"), help="ROS_DOMAIN_ID (default: the environment's)")
 
 
 def run_play(args: argparse.Namespace) -> int:
@@ -164,13 +155,16 @@ def run_play(args: argparse.Namespace) -> int:
 def script_main(prog: str, description: str, add_arguments: Callable[[argparse.ArgumentParser], None],
                 run: Callable[[argparse.Namespace], int], argv: list[str] | None = None) -> int:
     """A console script: `prog [options] [--ros-args ...]`; a user's mistake is one line, exit 2."""
-    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser = Parser(prog=prog, description=description)
     add_arguments(parser)
     try:
         require_rclpy()
         from rclpy.utilities import remove_ros_args
 
-        args = parser.parse_args(remove_ros_args(sys.argv if argv is None else [prog, *argv])[1:])
+        try:
+            args = parser.parse_args(remove_ros_args(sys.argv if argv is None else [prog, *argv])[1:])
+        except SystemExit as exc:  # --help, or a usage error already printed on one line
+            return exc.code if isinstance(exc.code, int) else 2
         return int(run(args) or 0)
     except InputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)

@@ -14,12 +14,13 @@ repository's foxglove/windtwin_layout.json is its output for the embedded defaul
 
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 import sys
 import time
 
+from windtwin.bounds import cli_number
+from windtwin.cli import Parser
 from windtwin.cosim.wiring import TWIN_WIRING
 from windtwin.errors import InputError
 
@@ -247,15 +248,18 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
 
     argv = remove_ros_args(sys.argv if argv is None else ["windtwin_foxglove", *argv])[1:]
-    parser = argparse.ArgumentParser(prog="windtwin_foxglove", description=__doc__.splitlines()[0])
+    parser = Parser(prog="windtwin_foxglove", description=__doc__.splitlines()[0])
     parser.add_argument("--namespace", default=DEFAULT_NAMESPACE)
     parser.add_argument("--host", default=DEFAULT_HOST,
                         help="address to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="TCP port (0: any free one)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    parser.add_argument("--port", type=cli_number("port"), default=DEFAULT_PORT, help="TCP port (0: any free one)")
+    parser.add_argument("--duration", type=cli_number("wall_s"), default=None, help="stop after S seconds")
     parser.add_argument("--write-layout", metavar="FILE", default=None,
                         help="write the Foxglove layout for the namespace to FILE and exit")
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         if args.write_layout:
             with open(args.write_layout, "w", encoding="utf-8") as out:

@@ -64,7 +64,9 @@ class StepStats:
 
 
 def parse_pace(value) -> float:
-    """Pace as a factor of real time: 'max' -> 0 (no pacing), 'realtime' -> 1, or a number > 0."""
+    """Pace as a factor of real time: 'max' -> 0 (no pacing), 'realtime' -> 1, or a factor
+    within the `pace_factor` bound (windtwin.bounds)."""
+    from windtwin.bounds import bound
     from windtwin.errors import InputError
 
     text = str(value).strip().lower()
@@ -75,9 +77,9 @@ def parse_pace(value) -> float:
     try:
         factor = float(text)
     except ValueError:
-        raise InputError("pace", value, "max, realtime or a positive factor of real time") from None
-    if not np.isfinite(factor) or factor <= 0:
-        raise InputError("pace", value, "max, realtime or a positive factor of real time")
+        factor = float("nan")
+    if not np.isfinite(factor) or not bound("pace_factor").contains(factor):
+        raise InputError("pace", value, f"max, realtime or {bound('pace_factor').expected()}")
     return factor
 
 

@@ -13,13 +13,13 @@ namespace rule (`ros_namespace`) and the step of a coupling rate (`step_ns_from_
 from __future__ import annotations
 
 import copy
-import math
 import re
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
+from windtwin import bounds
 from windtwin.errors import InputError
 
 NS_PER_S = 1_000_000_000
@@ -115,22 +115,10 @@ def frozen(value: Any) -> Any:
 
 
 # -- checks ---------------------------------------------------------------------------------
-def number(expected: str, ok: Callable[[float], bool] = lambda x: True) -> Check:
-    """A finite real number (int or float, not bool) that `ok` accepts, stored as float."""
+def bounded(name: str) -> Check:
+    """A number within the named bound of `windtwin.bounds` (int for an integer bound)."""
     def check(value, key, source):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise source.error(key, value, expected)
-        if not math.isfinite(value) or not ok(value):
-            raise source.error(key, value, expected)
-        return float(value)
-    return check
-
-
-def integer(expected: str, lo: int, hi: int) -> Check:
-    def check(value, key, source):
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise source.error(key, value, expected)
-        return value
+        return bounds.check(name, value, key, source.where)
     return check
 
 
@@ -175,7 +163,11 @@ def ros_namespace(value: object, key: str = "namespace", where: str = "") -> str
     """
     if not isinstance(value, str):
         raise InputError(key, value, "a ROS namespace such as /wt1", where)
-    tokens = [token for token in value.strip().split("/") if token]
+    parts = value.strip().split("/")
+    tokens = [token for token in parts if token]
+    if "" in parts[1:-1] and tokens:
+        raise InputError(key, value, "a ROS namespace such as /wt1, without an empty name "
+                         "between two '/' (rmw refuses '//')", where)
     for token in tokens:
         if not _NAME_TOKEN.match(token):
             raise InputError(key, value, "a ROS namespace such as /wt1: names of letters, digits "
@@ -188,10 +180,9 @@ def namespace(value, key, source):
 
 
 def step_ns_from_rate(rate_hz: float, key: str = "rate_hz") -> int:
-    """The macro step in whole nanoseconds; refuses a rate whose period is not whole ns."""
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) \
-            or rate_hz <= 0:
-        raise InputError(key, rate_hz, "a positive, finite rate in Hz")
+    """The macro step in whole nanoseconds; refuses a rate out of its bound (`windtwin.bounds`)
+    or whose period is not whole ns."""
+    bounds.check("rate_hz", rate_hz, key)
     step = NS_PER_S / rate_hz
     step_ns = round(step)
     if step_ns < 1 or abs(step - step_ns) > 1e-6:

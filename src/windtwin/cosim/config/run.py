@@ -14,13 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-import yaml
-
-from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, frozen, integer, namespace, number,
-                                          plain, rate, section, setting, step_ns_from_rate)
+from windtwin import bounds
+from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, bounded, frozen, namespace, plain, rate,
+                                          section, setting, step_ns_from_rate)
 from windtwin.cosim.config.sections import (ControllerSection, InitialSection, OutputsSection, WindSection,
                                             turbine_name)
 from windtwin.errors import InputError
+from windtwin.yamlio import load_yaml
 
 # The embedded default wind: IEC 61400-1 normal turbulence (Kaimal) near rated.
 DEFAULT_WIND = WindSection("ntm", frozen({
@@ -29,6 +29,9 @@ DEFAULT_WIND = WindSection("ntm", frozen({
     "seed": 1,
     "scale_to_sigma": True,  # a 600 s Kaimal record is ~5 % short of sigma_1 otherwise
 }))
+
+# A run configuration is a page of keys; a megabyte is thousands of turbines' worth.
+CONFIG_MAX_BYTES = 1024 * 1024
 
 # command-line flag of each key an override sets (for the error message)
 _FLAGS = {"duration_s": "--duration", "namespace": "--namespace", "turbines": "--turbines"}
@@ -45,9 +48,9 @@ class RunConfig(Section):
     """
 
     turbine: str = setting("nrel5mw", turbine_name)
-    elements: int = setting(3, integer("an integer number of blade elements from 1 to 20", 1, 20))
+    elements: int = setting(3, bounded("elements"))
     rate_hz: float = setting(100.0, rate)
-    duration_s: float = setting(60.0, number("a positive duration in seconds", lambda x: x > 0))
+    duration_s: float = setting(60.0, bounded("duration_s"))
     namespace: str = setting("/wt1", namespace)
     wind: WindSection = setting(DEFAULT_WIND, section(WindSection))
     controller: ControllerSection = setting(ControllerSection(), section(ControllerSection))
@@ -106,12 +109,15 @@ def _farm(spec: Any, rest: dict, ext: dict, key: str, source: Source,
     if spec is None:
         return ()
     where = f"{key}.turbines" if key else "turbines"
-    if isinstance(spec, int) and not isinstance(spec, bool) and spec >= 1:
-        entries = [{"namespace": f"/wt{i}"} for i in range(1, spec + 1)]
-    elif isinstance(spec, (list, tuple)) and spec and all(isinstance(e, Mapping) for e in spec):
+    most = int(bounds.bound("turbines").hi)
+    if isinstance(spec, int) and not isinstance(spec, bool):
+        entries = [{"namespace": f"/wt{i}"} for i in range(1, bounds.check("turbines", spec, where, source.where) + 1)]
+    elif isinstance(spec, (list, tuple)) and 0 < len(spec) <= most and all(isinstance(e, Mapping) for e in spec):
         entries = [{"namespace": f"/wt{i}", **e} for i, e in enumerate(spec, 1)]
     else:
-        raise source.error(where, spec, "a number >= 1 or a list of mappings")
+        raise source.error(where, spec if not isinstance(spec, (list, tuple)) else f"a list of {len(spec)}",
+                           f"a number from 1 to {most} or a list of 1 to {most} mappings "
+                           f"({bounds.bound('turbines').reason})")
     farm = []
     for i, entry in enumerate(entries, 1):
         if "turbines" in entry:
@@ -150,12 +156,7 @@ def _read(source: Any, where: str) -> tuple[Any, Source]:
     path = Path(source)
     if not path.is_file():
         raise InputError("--config", str(path), "an existing YAML file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f" line {mark.line + 1}" if mark else ""
-        raise InputError("configuration", str(path), f"valid YAML ({exc.__class__.__name__}{line})") from None
+    data = load_yaml(path, "--config", max_bytes=CONFIG_MAX_BYTES)
     return ({} if data is None else data), Source(where or str(path), path.resolve().parent)
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from windtwin.cosim.config.fields import (Section, Source, flag, frozen, number, path_or_none, plain,
+from windtwin.cosim.config.fields import (Section, Source, bounded, flag, frozen, path_or_none, plain,
                                           setting, text)
+from windtwin import bounds
 from windtwin.errors import InputError
 
 # controller type -> the keys it takes besides `type`
@@ -45,6 +46,8 @@ class WindSection(Section):
         except InputError as exc:  # the wind package names its keys `wind.*`
             raise source.error(key + exc.field.removeprefix("wind"), exc.value, exc.expected) from None
         options = {name: value for name, value in data.items() if name != "type"}
+        if "duration" in options and kind in ("ntm", "etm"):
+            _record_fits(options, key, source)
         if kind == "file":
             options["path"] = source.path(str(options["path"]))
         return cls(kind, frozen(options))
@@ -55,6 +58,17 @@ class WindSection(Section):
     def get(self, name: str, default: Any = None) -> Any:
         """A key of the wind type (`speed`, `seed`, ...) as given, or `default`."""
         return self.options.get(name, default)
+
+
+def _record_fits(options: Mapping, key: str, source: Source) -> None:
+    """A turbulence record asked for (wind.duration / wind.dt samples) within its bound; the
+    record a run makes for itself when none is asked for is capped there and repeats."""
+    samples = round(options["duration"] / options.get("dt", 0.05))
+    limit = bounds.bound("record_samples")
+    if not limit.contains(samples):
+        raise source.error(f"{key}.duration", options["duration"],
+                           f"a record of at most {limit.hi:.0f} samples of dt ({limit.reason}); a longer "
+                           "run repeats the record, which is periodic")
 
 
 def _controller_type(value, key, source):
@@ -68,8 +82,8 @@ class ControllerSection(Section):
     """`controller:` the type and the keys of that type (`CONTROLLER_KEYS`)."""
 
     type: str = setting("baseline", _controller_type)
-    pitch_deg: float = setting(0.0, number("a pitch angle in degrees"))
-    generator_torque: float = setting(0.0, number("a torque >= 0 N m", lambda x: x >= 0))
+    pitch_deg: float = setting(0.0, bounded("pitch_deg"))
+    generator_torque: float = setting(0.0, bounded("generator_torque"))
     library: str | None = setting(None, path_or_none)  # None: ROSCO's libdiscon
     infile: str | None = setting(None, path_or_none)  # None: ROSCO's NREL 5-MW DISCON.IN
 
