@@ -69,8 +69,7 @@ def test_the_ros_package_does_not_import_the_core_cli():
 
 def test_without_rclpy_the_commands_are_listed_and_say_what_is_missing(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "rclpy", None)
-    with pytest.raises(SystemExit):
-        main(["--help"])
+    assert main(["--help"]) == 0
     assert "monitor" in capsys.readouterr().out
     for argv in (["monitor", "--once"], ["topics"], ["record", "-a", "-o", "x.mcap"], ["replay", "x.mcap"],
                  ["up"]):
@@ -88,8 +87,16 @@ def test_without_the_ros_package_the_commands_say_what_is_missing(monkeypatch, c
         assert err.count("\n") == 0 and "windtwin_ros" in err and "expected" in err, argv
 
 
-def test_seconds_must_be_positive_and_finite():
-    assert commands.positive_seconds("0.5") == 0.5
-    for text in ("0", "-1", "inf", "nan", "soon"):
-        with pytest.raises(ValueError, match="seconds"):
-            commands.positive_seconds(text)
+def test_seconds_must_be_positive_finite_and_bounded(capsys):
+    from windtwin.argparsing import cli_number
+
+    seconds = cli_number("wall_s")
+    assert seconds("0.5") == 0.5 and cli_number("wall_s") is seconds  # one type per bound
+    for text in ("0", "-1", "inf", "nan", "soon", "1e12"):
+        with pytest.raises(argparse.ArgumentTypeError, match="expected a number above 0"):
+            seconds(text)
+    for argv in (["monitor", "--duration", "nan"], ["topics", "--duration", "-1"],
+                 ["record", "-a", "-o", "x.mcap", "--duration", "inf"], ["replay", "x.mcap", "--rate", "0"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "expected" in err and argv[-2] in err, argv

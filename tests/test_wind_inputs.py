@@ -73,8 +73,11 @@ def test_edc_by_hand_and_capped():
     assert edc.direction(6.0) == pytest.approx(4 * math.atan(1.834 / 13.0))
     assert edc.direction(3.0) == pytest.approx(0.5 * 4 * math.atan(1.834 / 13.0))
     assert edc.speed(3.0) == 10.0
-    wild = from_config({"type": "edc", "speed": 0.5, "i_ref": 5.0}, HUB, DIAMETER)
+    # 4 atan(1.0 (0.75 0.5 + 5.6) / (0.5 1.3)) = 5.85 rad: capped at pi
+    wild = from_config({"type": "edc", "speed": 0.5, "i_ref": 1.0}, HUB, DIAMETER)
     assert wild.direction(10.0) == pytest.approx(math.pi)
+    with pytest.raises(InputError, match="wind.i_ref"):  # beyond the turbulence_intensity bound
+        from_config({"type": "edc", "speed": 0.5, "i_ref": 5.0}, HUB, DIAMETER)
 
 
 def test_ews_rotor_average_is_zero_but_shear_is_kept():

@@ -2,7 +2,7 @@
 
 One table, `BOUNDS`, read by every check: the run configuration (windtwin.cosim.config), the
 wind section (windtwin.wind.config), the turbine file (windtwin.turbine.schema), the `model`
-parameters and the command line (`cli_number`, an argparse `type=`). A bound is not a design
+parameters and the command line (`windtwin.argparsing.cli_number`, an argparse `type=`). A bound is not a design
 limit of the model; it is the range outside which a value can only be a mistake (a typo, a
 unit slip, a hostile file), chosen wide enough that every preset and every real machine fits
 and narrow enough that what passes stays finite in float64 and small in memory. Each entry
@@ -15,7 +15,6 @@ value outside the bound with one `InputError(field, value, expected)`.
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
 
@@ -51,7 +50,7 @@ class Bound:
     def check(self, value, field: str, where: str = ""):
         """The value (float, or int for an integer bound), or InputError."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(field, _short(value), self.expected(), where)
+            raise InputError(field, short_text(value), self.expected(), where)
         if self.integer and not isinstance(value, int):
             raise InputError(field, value, self.expected(), where)
         if not math.isfinite(value) or not self.contains(value):
@@ -63,7 +62,7 @@ def _num(x: float) -> str:
     return str(int(x)) if float(x).is_integer() and abs(x) < 1e9 else f"{x:g}"
 
 
-def _short(value) -> object:
+def short_text(value) -> object:
     from windtwin.yamlio import short
 
     return value if isinstance(value, (int, float, str)) and len(str(value)) <= 80 else short(value)
@@ -163,24 +162,6 @@ def bound(name: str) -> Bound:
 def check(name: str, value, field: str, where: str = ""):
     """`value` checked against bound `name`, refused with InputError naming `field`."""
     return BOUNDS[name].check(value, field, where)
-
-
-def cli_number(name: str):
-    """An argparse `type=` for bound `name`: the text as a number within it, else argparse's
-    one-line usage error (`argument --x: 'nan': expected ...`)."""
-    b = BOUNDS[name]
-
-    def parse(text: str):
-        try:
-            value = int(text) if b.integer else float(text)
-        except (TypeError, ValueError):
-            value = None
-        if value is None or not math.isfinite(value) or not b.contains(value):
-            raise argparse.ArgumentTypeError(f"{_short(text)!r}: expected {b.expected()}")
-        return value
-
-    parse.__name__ = name
-    return parse
 
 
 def markdown_table() -> str:

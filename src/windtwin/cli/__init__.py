@@ -4,7 +4,7 @@ Each sub-command lives in its own module of this package and exposes
 `register(subparsers)`, which adds its parser and sets `func(args) -> int`. A user's
 mistake is printed as one line and exits with status 2, never a traceback: an `InputError`
 raised while running, and a usage error of the parser (`Parser`), whose numbers are read by
-`windtwin.bounds.cli_number` against the one table of bounds.
+`windtwin.argparsing.cli_number` against the one table of bounds.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import argparse
 import importlib
 import sys
 
+from windtwin.argparsing import Parser
 from windtwin.errors import InputError, RecordingError, SimulationError
 
 # Module name in windtwin.cli -> the sub-commands it registers (kept in one place so that
@@ -27,20 +28,6 @@ COMMAND_MODULES = (
     "bag_cmd",      # bag-info, bag-repair, bag-digest
     "ros_cmd",      # up, record, replay, monitor, topics
 )
-
-
-ERROR_CHARS = 400  # a usage error quotes the value it refuses: never more than this
-
-
-class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage error is one line, `prog: error: message`, exit status 2
-    (`--help` shows the usage). Sub-parsers are of the same class."""
-
-    def error(self, message: str):
-        message = " ".join(message.split())
-        if len(message) > ERROR_CHARS:
-            message = message[: ERROR_CHARS - 3] + "..."
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 
 PLOT_PITCH_DEG = (0.0, 2.0, 4.0, 6.0, 10.0)
 PLOT_TSR = np.arange(2.0, 14.01, 0.5)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 
 DEFAULT_BAG = "bags/default.mcap"
 DEFAULT_PLOTS = "out/main"

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
 
 MODEL_NAMES = ("blade", "drivetrain", "tower", "turbine")

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from types import ModuleType
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from windtwin.bounds import cli_number
+from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
 
 

@@ -16,8 +16,7 @@ import json
 import sys
 from typing import Callable
 
-from windtwin.bounds import cli_number
-from windtwin.cli import Parser
+from windtwin.argparsing import Parser, cli_number
 from windtwin.errors import InputError
 
 MONITOR_DESCRIPTION = ("Live dashboard: rotor and generator speed, power, pitch, tower-top and "

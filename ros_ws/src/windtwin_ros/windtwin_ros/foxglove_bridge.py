@@ -19,8 +19,7 @@ import signal
 import sys
 import time
 
-from windtwin.bounds import cli_number
-from windtwin.cli import Parser
+from windtwin.argparsing import Parser, cli_number
 from windtwin.cosim.wiring import TWIN_WIRING
 from windtwin.errors import InputError
 
