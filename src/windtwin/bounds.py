@@ -117,6 +117,9 @@ BOUNDS: dict[str, Bound] = {
     "wall_s": Bound(0.0, YEAR_S, "s", "a wall-clock duration of at most a year", lo_open=True),
     "wall_or_zero_s": Bound(0.0, YEAR_S, "s", "0 for until stopped, else at most a year"),
     "refresh_s": Bound(0.01, 3600.0, "s", "a redraw between 100 per second and one an hour"),
+    "namespace_chars": Bound(0, 200, "characters", "rmw's topic names are at most 247 characters "
+                             "(RMW_TOPIC_MAX_NAME_LENGTH, rmw/validate_topic_name.h); 200 leave room for "
+                             "the twin's own names under the namespace", integer=True),
     "port": Bound(0, 65535, "-", "a TCP port, 0 for any free one", integer=True),
     # -- turbine file -------------------------------------------------------------------------
     "n_blades": Bound(1, 10, "-", "rotors have one to three blades; ten leaves room", integer=True),

@@ -163,6 +163,10 @@ def ros_namespace(value: object, key: str = "namespace", where: str = "") -> str
     """
     if not isinstance(value, str):
         raise InputError(key, value, "a ROS namespace such as /wt1", where)
+    longest = bounds.bound("namespace_chars")
+    if not longest.contains(len(value.strip())):
+        raise InputError(key, value, f"a ROS namespace of at most {longest.hi:.0f} characters "
+                         f"({longest.reason})", where)
     parts = value.strip().split("/")
     tokens = [token for token in parts if token]
     if "" in parts[1:-1] and tokens:
