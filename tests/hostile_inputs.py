@@ -20,7 +20,7 @@ class Case:
     env: dict[str, str] = field(default_factory=dict)
 
 
-def _alias_bomb(key: str) -> bytes:
+def alias_bomb(key: str) -> bytes:
     """A 'billion laughs' YAML: nine levels of nine aliases, 9^9 = 387 million items when expanded."""
     levels = ["&l0 [" + ", ".join(["lol"] * 9) + "]"]
     levels += [f"&l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]" for i in range(1, 9)]
@@ -38,8 +38,8 @@ CASES: list[Case] = [
     Case("config not UTF-8", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": b"\xff\xfeduration_s: 1\n"}),
     Case("turbine file not UTF-8", ("turbine", "--file", "{dir}/t.yaml"), {"t.yaml": b"name: \xe9\xff\n"}),
     Case("config 100 000 levels deep", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": _deep("elements")}),
-    Case("config alias bomb", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": _alias_bomb("elements")}),
-    Case("turbine file alias bomb", ("turbine", "--file", "{dir}/t.yaml"), {"t.yaml": _alias_bomb("name")}),
+    Case("config alias bomb", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": alias_bomb("elements")}),
+    Case("turbine file alias bomb", ("turbine", "--file", "{dir}/t.yaml"), {"t.yaml": alias_bomb("name")}),
     Case("config of 2 MB", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": b"#" * 2_000_000 + b"\n"}),
     Case("config a list", ("simulate", "--config", "{dir}/c.yaml"), {"c.yaml": b"- 1\n- 2\n"}),
     Case("config random bytes", ("simulate", "--config", "{dir}/c.yaml"),
@@ -47,7 +47,7 @@ CASES: list[Case] = [
     Case("config integer of 5000 digits", ("simulate", "--config", "{dir}/c.yaml"),
          {"c.yaml": b"elements: 1" + b"0" * 5000 + b"\n"}),
     Case("model params file alias bomb", ("model", "drivetrain", "--params", "{dir}/p.yaml"),
-         {"p.yaml": _alias_bomb("K_ls")}),
+         {"p.yaml": alias_bomb("K_ls")}),
     Case("model params file 100 000 deep", ("model", "drivetrain", "--params", "{dir}/p.json"),
          {"p.json": b"{\"K_ls\": " + b"[" * 100_000 + b"]" * 100_000 + b"}"}),
     # -- run configuration values -----------------------------------------------------------

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import textwrap
 import threading
 import time
 from pathlib import Path
@@ -57,6 +58,41 @@ def up_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "windtwin", "up", *args]
 
 
+INJECTOR = textwrap.dedent('''
+    """Publishes forged control/command messages for the next stamps, as fast as it can."""
+    import sys, time
+    import numpy as np
+    import rclpy
+    from windtwin.cosim.codec import TopicCodec
+    from windtwin_ros.qos import message_class, twin_qos
+    from windtwin_ros.toy import TOY_WIRING, NB, NE
+
+    rclpy.init()
+    node = rclpy.create_node("injector", namespace="/wt1")
+    pub = node.create_publisher(message_class("sensor_msgs/msg/JointState"), "control/command", twin_qos())
+    codec = TopicCodec(TOY_WIRING, {"blades": NB, "elements": NE}, "/wt1")
+    forged = {"pitch": np.array([0.3]), "pitch_rate": np.array([0.0]), "generator_torque": np.array([9e9]),
+              "measured_generator_speed": np.array([0.0]), "electrical_power": np.array([0.0])}
+    print("injecting", flush=True)
+    end = time.monotonic() + float(sys.argv[1])
+    k = 0
+    while time.monotonic() < end:
+        pub.publish(codec.encode("controller", forged, (k % 3000) * 10_000_000))
+        k += 1
+        rclpy.spin_once(node, timeout_sec=0.001)
+''')
+
+
+def start_injector(folder: Path, seconds: float, dom: int) -> subprocess.Popen:
+    """The INJECTOR script on domain `dom` for `seconds`; returns once it publishes."""
+    script = Path(folder) / "injector.py"
+    script.write_text(INJECTOR)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen([sys.executable, str(script), str(seconds)], env=env, stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "injecting"
+    return proc
+
+
 def offline_bag(path: Path, duration: float, factory=None) -> None:
     from windtwin.bag.writer import BagWriter
     from windtwin.cosim.master import Master
@@ -90,11 +126,39 @@ def start_up(tmp_path, *extra, twin=None, duration="20"):
     return proc, bag, nodes
 
 
+def spawn_up(bag: Path, *extra, duration: str = "3", twin: str | None = None, dom: int | None = None):
+    """`windtwin up` of the toy twin paced at real time, recorded to `bag`, in a subprocess; returns
+    as soon as its six node processes exist, with (process, node pids). `proc.lines` collects
+    (monotonic time, line) of its output as they come."""
+    cmd = up_command("--twin-factory", twin or TOY, "--pace", "realtime", "--duration", duration, "--timeout", "1",
+                     "--record", str(bag), "--domain-id", str(domain() if dom is None else dom), *extra)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc.lines = []
+    proc.reader = threading.Thread(target=lambda: proc.lines.extend(
+        (time.monotonic(), line) for line in iter(proc.stdout.readline, "")), daemon=True)
+    proc.reader.start()
+    nodes: list[int] = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None and len(nodes) < 6:
+        nodes = [c for c in children(proc.pid) if "windtwin_ros.node" in cmdline(c)]
+        time.sleep(0.01)
+    return proc, nodes
+
+
+def first_line(proc, text: str, since: float) -> float | None:
+    """Seconds from `since` to the first output line of `proc` (spawn_up) containing `text`."""
+    return next((t - since for t, line in list(proc.lines) if text in line), None)
+
+
+def node_pid(nodes: list[int], role: str) -> int:
+    return next(p for p in nodes if f"__node:={role}" in cmdline(p))
+
+
 def finish_up(proc, nodes):
     try:
         proc.wait(timeout=40)
         proc.reader.join(5)
-        out = "".join(proc.lines)
+        out = "".join(line if isinstance(line, str) else line[1] for line in proc.lines)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -12,53 +12,18 @@ import resource
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import (COUPLING, TOY, alive, children, cmdline, domain, finish_up, offline_bag,  # noqa: E402
-                         start_up, up_command)
+from ros_helpers import (COUPLING, TOY, alive, children, cmdline, domain, finish_up, first_line,  # noqa: E402
+                         node_pid, offline_bag, spawn_up, start_injector, start_up, up_command)
 
 from windtwin.bag.reader import open_bag, read_messages  # noqa: E402
 
 pytestmark = pytest.mark.ros
-
-INJECTOR = textwrap.dedent('''
-    """Publishes forged control/command messages for the next stamps, as fast as it can."""
-    import sys, time
-    import numpy as np
-    import rclpy
-    from windtwin.cosim.codec import TopicCodec
-    from windtwin_ros.qos import message_class, twin_qos
-    from windtwin_ros.toy import TOY_WIRING, NB, NE
-
-    rclpy.init()
-    node = rclpy.create_node("injector", namespace="/wt1")
-    pub = node.create_publisher(message_class("sensor_msgs/msg/JointState"), "control/command", twin_qos())
-    codec = TopicCodec(TOY_WIRING, {"blades": NB, "elements": NE}, "/wt1")
-    forged = {"pitch": np.array([0.3]), "pitch_rate": np.array([0.0]), "generator_torque": np.array([9e9]),
-              "measured_generator_speed": np.array([0.0]), "electrical_power": np.array([0.0])}
-    print("injecting", flush=True)
-    end = time.monotonic() + float(sys.argv[1])
-    k = 0
-    while time.monotonic() < end:
-        pub.publish(codec.encode("controller", forged, (k % 3000) * 10_000_000))
-        k += 1
-        rclpy.spin_once(node, timeout_sec=0.001)
-''')
-
-
-def _injector(tmp_path, seconds: float, dom: int) -> subprocess.Popen:
-    script = tmp_path / "injector.py"
-    script.write_text(INJECTOR)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([sys.executable, str(script), str(seconds)], env=env, stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "injecting"
-    return proc
-
 
 def _genuine_prefix(bag, reference, topic="/wt1/control/command") -> int:
     """Messages of `topic` in bag, each checked equal to the offline reference of its stamp."""
@@ -79,7 +44,7 @@ def test_a_forged_publisher_mid_run_stops_the_twin_and_nothing_forged_is_used(tm
     try:
         time.sleep(2.0)  # the run is under way (the first steps may wait on late nodes)
         t0 = time.monotonic()
-        injector = _injector(tmp_path, 10.0, dom)
+        injector = start_injector(tmp_path, 10.0, dom)
         proc.wait(timeout=30)
         reaction = time.monotonic() - t0
     finally:
@@ -100,7 +65,7 @@ def test_a_forged_publisher_present_at_the_start_keeps_the_twin_from_starting(tm
     from windtwin_ros.bringup import run
 
     dom = domain()
-    injector = _injector(tmp_path, 60.0, dom)
+    injector = start_injector(tmp_path, 60.0, dom)
     try:
         time.sleep(1.0)
         summary = run({"duration_s": 3.0}, layout="processes", domain_id=dom, twin_factory=TOY, echo=None,
@@ -250,6 +215,80 @@ def test_a_signal_to_the_bring_up_stops_everything_quietly(tmp_path, sig, when):
     time.sleep(0.5)
     assert not [p for p in nodes if alive(p)]
     assert open_bag(bag).info() is not None  # finished: it opens with its summary
+
+
+def _windtwin_temp_entries() -> set[str]:
+    import tempfile
+
+    return {n for n in os.listdir(tempfile.gettempdir()) if n.startswith("windtwin")}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
+def test_a_signal_to_the_bring_up_in_the_final_drain(tmp_path, sig):
+    """Every node has finished its last step and exited; the bring-up is draining the last
+    messages and closing the bag. SIGINT/SIGTERM: the summary of the whole run and a finished
+    bag; SIGKILL: a bag that bag-repair recovers, nothing left in the temp folder."""
+    from windtwin.bag.recovery import repair
+
+    before = _windtwin_temp_entries()
+    bag = tmp_path / "run.mcap"
+    proc, nodes = spawn_up(bag, duration="2")
+    try:
+        deadline = time.monotonic() + 90
+        while any(alive(p) for p in nodes) and time.monotonic() < deadline:
+            time.sleep(0.002)
+        assert proc.poll() is None, "the bring-up ended before the drain could be signalled"
+        proc.send_signal(sig)
+        t0 = time.monotonic()
+        out = finish_up(proc, nodes)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in out and "FATAL" not in out, out
+    assert took < 8.0
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL
+        report = repair(bag, tmp_path / "fixed.mcap")
+        assert report.messages_recovered > 0
+        commands = [m for m in read_messages(str(tmp_path / "fixed.mcap")) if m[0] == "/wt1/control/command"]
+        assert len(commands) >= 150  # of 201: at most the last drain is lost
+    else:
+        assert proc.returncode in (0, 130), out
+        assert "in 200 of 200 steps" in out, out
+        assert open_bag(bag).info() is not None  # finished: it opens with its summary
+    time.sleep(0.5)
+    assert not _windtwin_temp_entries() - before
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGSTOP])
+def test_a_node_killed_or_stopped_at_start_up(tmp_path, sig):
+    """Before the start barrier. SIGKILL: named at once (within 1 s), the rest stopped. SIGSTOP
+    for 3 s: the others wait for it at the barrier and the run then completes."""
+    proc, nodes = spawn_up(tmp_path / "run.mcap", duration="2")
+    try:
+        assert len(nodes) == 6
+        rotor = node_pid(nodes, "rotor")
+        time.sleep(0.2)
+        os.kill(rotor, sig)
+        t0 = time.monotonic()
+        if sig == signal.SIGSTOP:
+            time.sleep(3.0)
+            os.kill(rotor, signal.SIGCONT)
+        out = finish_up(proc, nodes)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in out and "FATAL" not in out, out
+    if sig == signal.SIGKILL:
+        assert "fault: node /wt1/rotor was killed by signal 9 (SIGKILL)" in out, out
+        reported = first_line(proc, "fault: node /wt1/rotor", t0)
+        assert reported is not None and reported < 1.0, reported
+        assert proc.returncode != 0
+    else:
+        assert proc.returncode == 0, out
+        assert "in 200 of 200 steps" in out, out
+    assert not [p for p in nodes if alive(p)]
 
 
 def test_nothing_is_left_in_the_temp_folder(tmp_path):

@@ -11,6 +11,7 @@ and what was expected.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
@@ -21,7 +22,19 @@ MAX_BYTES = 64 * 1024 * 1024  # a windIO turbine with its polars is a few MB
 MAX_DEPTH = 64  # the deepest windIO path is about 12 levels
 MAX_ALIASES = 1000
 
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """PyYAML's safe loader, with YAML 1.2's exponent floats: PyYAML follows YAML 1.1, where
+    `1e9` and `1.0e9` (no sign after the e) are strings, so `duration_s: 1.0e9` would be
+    refused as "not a number" while it reads as one."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+_LOADER = _Loader
 
 
 def read_text(path: str | Path, field: str, max_bytes: int = MAX_BYTES) -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
@@ -25,7 +24,8 @@ def register(sub) -> None:
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
     p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
     p.add_argument("--out", help="MCAP file to write (default: outputs.bag or bags/simulate.mcap)")
-    p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN, stepped together into one bag")
+    p.add_argument("--turbines", type=cli_number("turbines"),
+                   help="N turbines in /wt1 .. /wtN, stepped together into one bag")
     p.add_argument("--plots", help="folder for PNG plots of the run")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run_simulate)
