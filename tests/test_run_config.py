@@ -196,7 +196,7 @@ def test_wrong_types_and_values_name_the_key_and_the_file(tmp_path, data, key):
 # -- one namespace rule -------------------------------------------------------------------------
 ACCEPTED = {"/wt1": "/wt1", "wt1": "/wt1", "/wt1/": "/wt1", " /farm/wt2 ": "/farm/wt2", "/_x": "/_x",
             "/": "/", "": "/"}
-REJECTED = ["/1wt", "/wt-1", "/wt 1", "/wté"]
+REJECTED = ["/1wt", "/wt-1", "/wt 1", "/wté", "/a//b"]
 
 
 def test_one_namespace_rule_for_the_configuration_and_the_ros_tools():

@@ -20,11 +20,11 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-import yaml
 
 from windtwin.bag.reader import BagMessage, open_bag
 from windtwin.bag.writer import QosProfile
 from windtwin.errors import InputError
+from windtwin.yamlio import loads_yaml
 
 POLL_S = 0.05  # longest sleep between two looks at should_stop, s
 
@@ -48,8 +48,8 @@ def replay_profile(offered_qos_profiles: str) -> QosProfile:
     keep_last 10); otherwise, or when the metadata cannot be read, the default profile.
     """
     try:
-        profiles = [QosProfile.from_dict(p) for p in (yaml.safe_load(offered_qos_profiles) or [])]
-    except (yaml.YAMLError, TypeError, KeyError, AttributeError, InputError):
+        profiles = [QosProfile.from_dict(p) for p in (loads_yaml(offered_qos_profiles, "offered_qos_profiles") or [])]
+    except (TypeError, KeyError, AttributeError, InputError):
         profiles = []
     compatible = {(p.reliability, p.durability, p.deadline, p.liveliness, p.liveliness_lease_duration)
                   for p in profiles}

@@ -16,6 +16,7 @@ from pathlib import Path
 import yaml
 
 from windtwin.cosim.config import RunConfig
+from windtwin.yamlio import loads_yaml
 
 YAML_SUFFIX = "__yaml"
 PLAN_ON_STDIN = "<stdin>"  # plan_file value: the plan comes on the node's standard input
@@ -71,7 +72,7 @@ def unflatten(flat: dict[str, object], prefix: str = CONFIG_PREFIX) -> dict:
         path = name[len(lead):].split(".")
         if path[-1].endswith(YAML_SUFFIX):
             path[-1] = path[-1][: -len(YAML_SUFFIX)]
-            value = yaml.safe_load(value)
+            value = loads_yaml(value, name)  # a params file may come from anyone: bounded
         elif isinstance(value, tuple):
             value = list(value)
         node = out
