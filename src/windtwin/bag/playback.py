@@ -20,7 +20,6 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-
 from windtwin.bag.reader import BagMessage, open_bag
 from windtwin.bag.writer import QosProfile
 from windtwin.errors import InputError
