@@ -13,7 +13,8 @@ import argparse
 import functools
 import math
 
-from windtwin.bounds import BOUNDS, short_text
+from windtwin.bounds import BOUNDS
+from windtwin.errors import shown
 
 ERROR_CHARS = 400  # a usage error quotes the value it refuses: never more than this
 
@@ -41,7 +42,7 @@ def cli_number(name: str):
         except (TypeError, ValueError):
             value = None
         if value is None or not math.isfinite(value) or not bound.contains(value):
-            raise argparse.ArgumentTypeError(f"{short_text(text)!r}: expected {bound.expected()}")
+            raise argparse.ArgumentTypeError(f"{shown(text)}: expected {bound.expected()}")
         return value
 
     parse.__name__ = name

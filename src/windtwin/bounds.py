@@ -50,7 +50,7 @@ class Bound:
     def check(self, value, field: str, where: str = ""):
         """The value (float, or int for an integer bound), or InputError."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(field, short_text(value), self.expected(), where)
+            raise InputError(field, value, self.expected(), where)
         if self.integer and not isinstance(value, int):
             raise InputError(field, value, self.expected(), where)
         if not math.isfinite(value) or not self.contains(value):
@@ -60,12 +60,6 @@ class Bound:
 
 def _num(x: float) -> str:
     return str(int(x)) if float(x).is_integer() and abs(x) < 1e9 else f"{x:g}"
-
-
-def short_text(value) -> object:
-    from windtwin.yamlio import short
-
-    return value if isinstance(value, (int, float, str)) and len(str(value)) <= 80 else short(value)
 
 
 _V50 = "the IEC 61400-1 class I 50-year extreme gust, V_e50 = 1.4 V_ref = 70 m/s (ed. 3, 6.3.2.1)"

@@ -105,12 +105,3 @@ def _yaml_error(exc: yaml.YAMLError, where: str) -> InputError:
     problem = str(getattr(exc, "problem", None) or exc.__class__.__name__)
     return InputError("YAML", problem[:80] + line, "valid YAML", where)
 
-
-def short(value, limit: int = 80) -> str:
-    """repr of a value cut to `limit` characters (never expands a large or shared structure)."""
-    import reprlib
-
-    r = reprlib.Repr()
-    r.maxstring, r.maxother, r.maxlist, r.maxdict, r.maxlevel = limit, limit, 6, 6, 3
-    text = r.repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."

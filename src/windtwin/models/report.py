@@ -24,7 +24,7 @@ import numpy as np
 
 from windtwin.bounds import check
 from windtwin.errors import InputError
-from windtwin.yamlio import load_yaml, short
+from windtwin.yamlio import load_yaml
 
 _KIND_WORDS = {"I": "mass or inertia", "C": "compliance or stiffness", "TF": "ratio or modulus",
                "GY": "gyrator modulus", "R": "damping coefficient"}
@@ -51,7 +51,7 @@ def _number(field: str, text) -> float:
     try:
         value = float(text)
     except (TypeError, ValueError, OverflowError):
-        raise InputError(field, short(text), "a number (SI units)") from None
+        raise InputError(field, text, "a number (SI units)") from None
     if not math.isfinite(value):
         raise InputError(field, text, "a finite number")
     check("model_parameter", abs(value), field)
@@ -184,7 +184,7 @@ def model_report(model: str, preset: str = "paper", n_elements: int = 3, n_blade
     values = {k: v["value"] for k, v in params.items()}
     num = ss.numeric(values)
     if not np.isfinite(num.A).all():
-        raise InputError("parameters", short(values), "values whose state matrix is finite "
+        raise InputError("parameters", values, "values whose state matrix is finite "
                          "(a ratio of two of them overflows float64)")
     freqs, zetas = modes(num.A)
     comparison = lagrange_compare.check(model, n_elements=n_elements, n_blades=n_blades)

@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from windtwin import bounds
 from windtwin.cosim.config.fields import (Section, Source, bounded, flag, frozen, path_or_none, plain,
                                           setting, text)
-from windtwin import bounds
 from windtwin.errors import InputError
 
 # controller type -> the keys it takes besides `type`
