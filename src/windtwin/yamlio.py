@@ -11,6 +11,7 @@ and what was expected.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
@@ -21,7 +22,19 @@ MAX_BYTES = 64 * 1024 * 1024  # a windIO turbine with its polars is a few MB
 MAX_DEPTH = 64  # the deepest windIO path is about 12 levels
 MAX_ALIASES = 1000
 
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """PyYAML's safe loader, with YAML 1.2's exponent floats: PyYAML follows YAML 1.1, where
+    `1e9` and `1.0e9` (no sign after the e) are strings, so `duration_s: 1.0e9` would be
+    refused as "not a number" while it reads as one."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+_LOADER = _Loader
 
 
 def read_text(path: str | Path, field: str, max_bytes: int = MAX_BYTES) -> str:
@@ -82,6 +95,8 @@ def loads_yaml(text: str, where: str = "YAML"):
         raise _yaml_error(exc, where) from None
     except RecursionError:
         raise InputError("YAML nesting", "too deep to build", f"at most {MAX_DEPTH} levels", where) from None
+    except ValueError as exc:  # a scalar PyYAML cannot build (an integer of over 4300 digits)
+        raise InputError("YAML", str(exc)[:80], "values of a sensible size", where) from None
 
 
 def _yaml_error(exc: yaml.YAMLError, where: str) -> InputError:
@@ -90,12 +105,3 @@ def _yaml_error(exc: yaml.YAMLError, where: str) -> InputError:
     problem = str(getattr(exc, "problem", None) or exc.__class__.__name__)
     return InputError("YAML", problem[:80] + line, "valid YAML", where)
 
-
-def short(value, limit: int = 80) -> str:
-    """repr of a value cut to `limit` characters (never expands a large or shared structure)."""
-    import reprlib
-
-    r = reprlib.Repr()
-    r.maxstring, r.maxother, r.maxlist, r.maxdict, r.maxlevel = limit, limit, 6, 6, 3
-    text = r.repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -2,7 +2,9 @@
 
 Each sub-command lives in its own module of this package and exposes
 `register(subparsers)`, which adds its parser and sets `func(args) -> int`. A user's
-mistake (`InputError`) is printed as one line and exits with status 2, never a traceback.
+mistake is printed as one line and exits with status 2, never a traceback: an `InputError`
+raised while running, and a usage error of the parser (`Parser`), whose numbers are read by
+`windtwin.argparsing.cli_number` against the one table of bounds.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import argparse
 import importlib
 import sys
 
+from windtwin.argparsing import Parser
 from windtwin.errors import InputError, RecordingError, SimulationError
 from windtwin.terminal import closed_pipe
 
@@ -29,7 +32,7 @@ COMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="windtwin", description=__doc__.splitlines()[0])
+    parser = Parser(prog="windtwin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -50,7 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, one line printed)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from types import ModuleType
 
+from windtwin.argparsing import cli_number
 from windtwin.errors import InputError
 from windtwin.terminal import add_progress_arguments
 
@@ -68,14 +69,15 @@ def _register_up(sub) -> None:
     p.add_argument("--layout", default="processes", choices=("processes", "single"),
                    help="one process per node, or every node in this process")
     p.add_argument("--namespace", help="namespace of the turbine (default: the config's, /wt1)")
-    p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN")
-    p.add_argument("--duration", type=float, help="simulated seconds (overrides the config)")
+    p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
+    p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
     p.add_argument("--pace", default="max", help="max, realtime or a factor of real time")
     p.add_argument("--record", metavar="FILE.mcap",
                    help="record every twin topic to this MCAP file (default: the config's outputs.bag)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the run (default: the environment's)")
-    p.add_argument("--timeout", type=float, default=2.0,
+    p.add_argument("--domain-id", type=cli_number("domain_id"),
+                   help="ROS_DOMAIN_ID of the run (default: the environment's)")
+    p.add_argument("--timeout", type=cli_number("timeout_s"), default=2.0,
                    help="wall seconds a node waits for an input before it reports it missing (default 2)")
     p.add_argument("--clock-topic", default="/clock",
                    help="where the first turbine publishes simulated time ('' for none); a second twin on "
@@ -89,7 +91,7 @@ def _register_up(sub) -> None:
                         "Vector3Stamped x = wind speed, m/s) instead of simulating them (docs/ros.md)")
     p.add_argument("--paused", action="store_true",
                    help="start held at t = 0: resume or step with the services {ns}/twin/resume, {ns}/twin/step")
-    p.add_argument("--wait-for-subscribers", type=_count, default=0, metavar="N",
+    p.add_argument("--wait-for-subscribers", type=cli_number("subscribers"), default=0, metavar="N",
                    help="before the first step, wait until every topic of the twin has N subscribers besides "
                         "the twin's own (an outside recorder started before up then gets every step)")
     p.add_argument("--wait-for-node", action="append", default=[], metavar="NAME",
@@ -102,12 +104,6 @@ def _register_up(sub) -> None:
     p.set_defaults(func=run_up)
 
 
-def _count(text: str) -> int:
-    from windtwin_ros.commands import whole_number
-
-    return whole_number(text)
-
-
 def _add_drive_arguments(p) -> None:
     """The options of `windtwin replay --drive`, after those of play mode."""
     p.add_argument("--drive", nargs="+", metavar="ROLE[:=TOPIC]",
@@ -116,7 +112,7 @@ def _add_drive_arguments(p) -> None:
     p.add_argument("--config", help="configuration of the driven twin (default: the embedded default)")
     p.add_argument("--layout", default="processes", choices=("processes", "single"),
                    help="one process per simulated node, or every node in this process")
-    p.add_argument("--duration", type=float,
+    p.add_argument("--duration", type=cli_number("duration_s"),
                    help="simulated seconds (default: as long as the bag has the driven topics)")
     p.add_argument("--record", metavar="FILE.mcap", help="record the driven twin (default: outputs.bag)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")

@@ -16,6 +16,7 @@ import json
 import sys
 from typing import Callable
 
+from windtwin.argparsing import Parser, cli_number
 from windtwin.errors import InputError
 
 MONITOR_DESCRIPTION = ("Live dashboard: rotor and generator speed, power, pitch, tower-top and "
@@ -38,17 +39,6 @@ def require_rclpy() -> None:
                          "/opt/ros/jazzy/setup.bash)") from None
 
 
-def positive_seconds(text: str) -> float:
-    """argparse type for seconds (argparse reports the ValueError as a one-line usage error)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise InputError("seconds", text, "a positive, finite number of seconds")
-    return value
-
-
 # -- monitor and topics ----------------------------------------------------------------------
 
 def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,15 +47,15 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--once", action="store_true",
                    help="wait until every twin topic was seen once, print, exit (1 on timeout)")
     p.add_argument("--json", action="store_true", help="JSON instead of text")
-    p.add_argument("--timeout", type=positive_seconds, default=10.0,
+    p.add_argument("--timeout", type=cli_number("wall_s"), default=10.0,
                    help="--once: give up after S seconds (default 10)")
-    p.add_argument("--refresh", type=positive_seconds, default=0.5, help="redraw period, s (default 0.5)")
-    p.add_argument("--duration", type=positive_seconds, default=None, help="stop after S seconds")
+    p.add_argument("--refresh", type=cli_number("refresh_s"), default=0.5, help="redraw period, s (default 0.5)")
+    p.add_argument("--duration", type=cli_number("wall_s"), default=None, help="stop after S seconds")
     p.add_argument("--foxglove", action="store_true",
                    help="run the Foxglove WebSocket bridge instead of the dashboard")
     p.add_argument("--host", default="127.0.0.1",
                    help="--foxglove: address to bind (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8765, help="--foxglove: TCP port (default 8765)")
+    p.add_argument("--port", type=cli_number("port"), default=8765, help="--foxglove: TCP port (default 8765)")
     add_bridge_arguments(p)
 
 
@@ -73,9 +63,9 @@ def add_geometry_arguments(p: argparse.ArgumentParser) -> None:
     """The options of the view (`windtwin_view`, and the view `windtwin monitor --foxglove` runs)."""
     p.add_argument("--turbine", default="nrel5mw",
                    help="turbine drawn in the 3-D view: a preset or a turbine file (default nrel5mw)")
-    p.add_argument("--rate", type=float, default=VIEW_RATE_HZ, metavar="HZ",
+    p.add_argument("--rate", type=cli_number("refresh_hz"), default=VIEW_RATE_HZ, metavar="HZ",
                    help=f"view: channels and markers per wall second (default {VIEW_RATE_HZ:g})")
-    p.add_argument("--deflection-scale", type=float, default=1.0, metavar="K",
+    p.add_argument("--deflection-scale", type=cli_number("deflection_scale"), default=1.0, metavar="K",
                    help="view: factor on the drawn deflections (default 1: true scale)")
 
 
@@ -83,7 +73,7 @@ def add_view_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin_view`."""
     p.add_argument("--namespace", default="/wt1", help="turbine namespace (default /wt1)")
     add_geometry_arguments(p)
-    p.add_argument("--duration", type=positive_seconds, default=None, help="stop after S wall seconds")
+    p.add_argument("--duration", type=cli_number("wall_s"), default=None, help="stop after S wall seconds")
 
 
 def add_bridge_arguments(p: argparse.ArgumentParser) -> None:
@@ -124,7 +114,7 @@ def run_monitor(args: argparse.Namespace) -> int:
 def add_topics_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin topics`."""
     p.add_argument("--namespace", default=None, help="only topics under this namespace")
-    p.add_argument("--duration", type=positive_seconds, default=2.0,
+    p.add_argument("--duration", type=cli_number("wall_s"), default=2.0,
                    help="measuring window, s (default 2)")
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
 
@@ -163,10 +153,10 @@ def add_record_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-a", "--all", action="store_true", help="every topic, including those that appear later")
     p.add_argument("-o", "--output", required=True, help="MCAP file to write")
     p.add_argument("--wall-time", action="store_true", help="log time = receive time (default: simulated time)")
-    p.add_argument("--duration", type=float, default=0.0,
+    p.add_argument("--duration", type=cli_number("wall_or_zero_s"), default=0.0,
                    help="stop after this many wall seconds (0: until SIGINT)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    p.add_argument("--domain-id", type=cli_number("domain_id"), help="ROS_DOMAIN_ID (default: the environment's)")
     add_progress_arguments(p)
 
 
@@ -188,60 +178,27 @@ def run_record(args: argparse.Namespace) -> int:
 CLOCK_DEFAULT_HZ = 40.0  # `ros2 bag play --clock` without a rate
 
 
-def positive_hz(text: str) -> float:
-    """argparse type for a rate in Hz > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 < value < float("inf"):
-        raise InputError("rate", text, "a positive, finite rate in Hz")
-    return value
-
-
-def whole_number(text: str) -> int:
-    """argparse type for a count >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise InputError("count", text, "a whole number >= 0")
-    return value
-
-
-def seconds_or_zero(text: str) -> float:
-    """argparse type for seconds >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 <= value < float("inf"):
-        raise InputError("seconds", text, "a finite number of seconds >= 0")
-    return value
-
-
 def add_play_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `windtwin replay` (play mode) and `windtwin_replay` (`ros2 bag play`'s)."""
     from windtwin.terminal import add_progress_arguments
 
     p.add_argument("bag", nargs="?", help="the MCAP bag to play (rosbag2 profile, as windtwin records)")
-    p.add_argument("--rate", type=float, default=1.0,
+    p.add_argument("--rate", type=cli_number("play_rate"), default=1.0,
                    help="factor on the recorded pace: 2 plays twice as fast (default 1)")
     p.add_argument("--loop", action="store_true", help="start over at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", metavar="TOPIC",
                    help="play only these topics (fully qualified; a bag path may follow them)")
-    p.add_argument("--start-offset", type=seconds_or_zero, default=0.0, metavar="S",
+    p.add_argument("--start-offset", type=cli_number("time_s"), default=0.0, metavar="S",
                    help="start S seconds after the bag's start (default 0)")
-    p.add_argument("--clock", type=positive_hz, nargs="?", const=CLOCK_DEFAULT_HZ, default=None, metavar="HZ",
+    p.add_argument("--clock", type=cli_number("clock_hz"), nargs="?", const=CLOCK_DEFAULT_HZ, default=None, metavar="HZ",
                    help="publish /clock at HZ (wall clock; default %g Hz as ros2 bag play) with the playback "
                         "time, in place of the bag's own /clock" % CLOCK_DEFAULT_HZ)
-    p.add_argument("--delay", type=seconds_or_zero, default=0.0, metavar="S",
+    p.add_argument("--delay", type=cli_number("time_s"), default=0.0, metavar="S",
                    help="wait S seconds before playing (before each pass with --loop), as ros2 bag play --delay")
-    p.add_argument("--wait-for-subscribers", type=whole_number, default=0, metavar="N",
+    p.add_argument("--wait-for-subscribers", type=cli_number("subscribers"), default=0, metavar="N",
                    help="before the first message, wait until every played topic has N subscribers "
                         "(messages sent before a subscriber matches are lost to it)")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: the environment's)")
+    p.add_argument("--domain-id", type=cli_number("domain_id"), help="ROS_DOMAIN_ID (default: the environment's)")
     add_progress_arguments(p)
 
 
@@ -274,13 +231,16 @@ def run_play(args: argparse.Namespace) -> int:
 def script_main(prog: str, description: str, add_arguments: Callable[[argparse.ArgumentParser], None],
                 run: Callable[[argparse.Namespace], int], argv: list[str] | None = None) -> int:
     """A console script: `prog [options] [--ros-args ...]`; a user's mistake is one line, exit 2."""
-    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser = Parser(prog=prog, description=description)
     add_arguments(parser)
     try:
         require_rclpy()
         from rclpy.utilities import remove_ros_args
 
-        args = parser.parse_args(remove_ros_args(sys.argv if argv is None else [prog, *argv])[1:])
+        try:
+            args = parser.parse_args(remove_ros_args(sys.argv if argv is None else [prog, *argv])[1:])
+        except SystemExit as exc:  # --help, or a usage error already printed on one line
+            return exc.code if isinstance(exc.code, int) else 2
         code = int(run(args) or 0)
         sys.stdout.flush()
         return code

@@ -19,12 +19,12 @@ repository's foxglove/windtwin_layout.json is its output for the embedded defaul
 
 from __future__ import annotations
 
-import argparse
 import json
 import signal
 import sys
 import time
 
+from windtwin.argparsing import Parser, cli_number
 from windtwin.cosim.codec import frame_id
 from windtwin.errors import InputError
 from windtwin.outputs.channels import CHANNELS_BY_NAME
@@ -319,17 +319,20 @@ def main(argv: list[str] | None = None) -> int:
     from .commands import add_bridge_arguments, view_options
 
     argv = remove_ros_args(sys.argv if argv is None else ["windtwin_foxglove", *argv])[1:]
-    parser = argparse.ArgumentParser(prog="windtwin_foxglove", description=__doc__.splitlines()[0])
+    parser = Parser(prog="windtwin_foxglove", description=__doc__.splitlines()[0])
     parser.add_argument("--namespace", default=DEFAULT_NAMESPACE)
     parser.add_argument("--host", default=DEFAULT_HOST,
                         help="address to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="TCP port (0: any free one)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    parser.add_argument("--port", type=cli_number("port"), default=DEFAULT_PORT, help="TCP port (0: any free one)")
+    parser.add_argument("--duration", type=cli_number("wall_s"), default=None, help="stop after S seconds")
     add_bridge_arguments(parser)
     parser.add_argument("--write-layout", metavar="FILE", default=None,
                         help="write the Foxglove layout for the namespace (camera at the --turbine's "
                              "hub height) to FILE and exit")
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         if args.write_layout:
             from .view import load_turbine
