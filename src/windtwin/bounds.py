@@ -123,8 +123,6 @@ BOUNDS: dict[str, Bound] = {
                         lo_open=True),
     "deflection_scale": Bound(0.0, 1000.0, "-", "1 draws true scale; a thousand magnifies millimetres to "
                               "metres", lo_open=True),
-    "steps": Bound(0, 2**31 - 1, "steps", "a step count within a year at 100 Hz (3.2e9) would overflow "
-                   "int32 parameters; 2^31 - 1 is the limit", integer=True),
     # -- turbine file -------------------------------------------------------------------------
     "n_blades": Bound(1, 10, "-", "rotors have one to three blades; ten leaves room", integer=True),
     "radius_m": Bound(0.0, 200.0, "m", "the largest rotors are about 260 m across", lo_open=True),
