@@ -1,8 +1,9 @@
 """`windtwin model` (one sub-model as a state space, with its checks) and
 `windtwin paper-figures` (the seed paper's Figs. 15-20, bond graph against Lagrange).
 
-`windtwin model {blade,drivetrain,tower,turbine} --preset paper --json` prints one JSON
-object: states, inputs, outputs, parameters {name: {value, unit, note}} (blade C{i} are
+`windtwin model {blade,drivetrain,tower,turbine} --preset paper|nrel5mw|iea15mw|FILE --json`
+prints one JSON object (a turbine preset or file: its reduced parameters, as the twin runs
+them): states, inputs, outputs, parameters {name: {value, unit, note}} (blade C{i} are
 compliances, m/N), A, B, C, D, eigenfrequencies_hz and damping_ratios of the poles,
 undamped_eigenfrequencies_hz (all dampers set to zero), causality per element,
 lagrange_residual (0.0 when the bond graph and the independent Lagrange derivation are the
@@ -29,7 +30,9 @@ def register(subparsers) -> None:
         "model", help="a sub-model of the paper as a state space, with its checks",
         description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=MODEL_NAMES, help="sub-model")
-    p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
+    p.add_argument("--preset", default="paper", metavar="NAME|FILE",
+                   help="paper (Table 5, the default), a turbine preset (nrel5mw, iea15mw) or a windtwin "
+                        "turbine file: the turbine's reduced parameters")
     p.add_argument("--params", metavar="FILE",
                    help="JSON or YAML file name -> value (or {value: v}); replaces the preset")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",

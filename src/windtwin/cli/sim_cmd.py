@@ -18,7 +18,9 @@ def _finite_positive(name: str, value: float) -> float:
 
 def register(sub) -> None:
     p = sub.add_parser("steady", help="closed-loop steady operating point (or the power curve)")
-    p.add_argument("--preset", default="nrel5mw", help="turbine preset or turbine YAML file")
+    p.add_argument("--turbine", "--preset", dest="turbine", default="nrel5mw", metavar="NAME|FILE",
+                   help="turbine preset (nrel5mw, iea15mw, paper) or windtwin turbine YAML file "
+                        "(from windtwin import); default nrel5mw")
     p.add_argument("--wind", type=float, help="mean wind speed (m/s)")
     p.add_argument("--curve", action="store_true", help="the whole power curve 3-25 m/s")
     p.add_argument("--elements", type=int, default=3)
@@ -54,7 +56,7 @@ def run_steady(args) -> int:
     from windtwin.cosim.config import load_config
     from windtwin.cosim.twin import build_plant, trim_plant
 
-    plant = build_plant(load_config({"turbine": args.preset, "elements": args.elements}))
+    plant = build_plant(load_config({"turbine": args.turbine, "elements": args.elements}))
     if args.curve:
         from windtwin.cosim.steady import power_curve, write_power_curve
 

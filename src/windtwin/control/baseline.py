@@ -21,7 +21,10 @@ logic this class follows call for call:
        where the line meets K w^2.
    Then T <= VS_MaxTq and |dT/dt| <= VS_MaxRat.
 3. Collective pitch PI on the speed error e = w - PC_RefSpd (sec. 7.3), gain-scheduled with
-   GK = 1 / (1 + theta / PC_KK) evaluated at the previous pitch command:
+   GK = 1 / (1 + theta / PC_KK) evaluated at the previous pitch command (a tuned turbine may
+   start the schedule at a pitch theta_s > 0, `pitch_schedule_start`: then
+   GK = 1 / (1 + (max(theta, theta_s) - theta_s) / PC_KK), the gains hold below theta_s as
+   ROSCO's gain table holds its first entry; windtwin.control.tuning says why):
    theta = GK (KP e + KI int e dt), the integral clipped so that GK KI int e stays within the
    pitch limits (anti-windup), the command clipped to [PC_MinPit, PC_MaxPit] and its rate to
    +-PC_MaxRat relative to the measured blade pitch (here: the previous command, an ideal
@@ -69,6 +72,7 @@ class BaselineParams:
     max_pitch: float = 1.570796               # PC_MaxPit, rad (90 deg)
     max_pitch_rate: float = 0.1396263         # PC_MaxRat, rad/s (8 deg/s)
     generator_efficiency: float = 0.944       # ServoDyn GenEff
+    pitch_schedule_start: float = 0.0         # theta_s, rad: pitch_kp, pitch_ki hold at and below it
 
     @classmethod
     def nrel5mw(cls) -> BaselineParams:
@@ -119,6 +123,9 @@ class BaselineParams:
                              f"rated_generator_speed {self.rated_generator_speed:g} rad/s")
         if self.max_pitch <= self.min_pitch:
             raise InputError("max_pitch", self.max_pitch, f"> min_pitch {self.min_pitch:g} rad")
+        if not 0.0 <= self.pitch_schedule_start < self.max_pitch:
+            raise InputError("pitch_schedule_start", self.pitch_schedule_start,
+                             f"within [0, max_pitch {self.max_pitch:g}) rad")
         disc = self.slope25 * (self.slope25 - 4.0 * self.region2_gain * self.synchronous_speed)
         if disc < 0.0:
             raise InputError("region2_gain", self.region2_gain,
@@ -198,8 +205,11 @@ class BaselineController:
         return min(torque, p.max_torque)
 
     def gain_schedule(self, pitch: float) -> float:
-        """GK = 1 / (1 + theta / PC_KK)."""
-        return 1.0 / (1.0 + pitch / self.params.pitch_kk)
+        """GK = 1 / (1 + (theta - theta_s) / PC_KK), held at 1 below theta_s > 0; theta_s = 0 is
+        DISCON's schedule, which goes on below 0 as DISCON's does."""
+        start = self.params.pitch_schedule_start
+        theta = max(pitch, start) if start > 0.0 else pitch
+        return 1.0 / (1.0 + (theta - start) / self.params.pitch_kk)
 
     def electrical_power(self, generator_torque: float, generator_speed: float) -> float:
         """P_e = eta T_g omega_g (W)."""

@@ -5,6 +5,14 @@ Source: Jonkman et al. 2009, NREL/TP-500-38060, chapter 7.
 - Region-2 gain (sec. 7.2): the torque that holds the peak power coefficient,
   K = pi rho R^5 Cp_max / (2 lambda*^3 n_g^3) on the generator (HSS) speed.
   (5-MW: Cp_max = 0.482 at lambda* = 7.55 gives K = 0.0255764 N m/rpm^2 = 2.332287 N m s^2/rad^2.)
+  DISCON's torque law needs K w^2 to meet the region-2.5 line no later than VS_RtGnSp, i.e.
+  the optimal-TSR curve must not reach rated torque before rated speed:
+  K <= VS_RtPwr / VS_RtGnSp^3. The 5-MW is well inside (K VS_RtGnSp^3 = 4.20 MW against
+  5.30 MW). A turbine that reaches rated power and rated speed together (the IEA-15, see the
+  pitch schedule below; K VS_RtGnSp^3 = 15.9 MW from the BEM's Cp_max against 15 MW) gets
+  K = VS_RtPwr / VS_RtGnSp^3 (one part per million below, so that rounding keeps the meeting
+  point at or below VS_RtGnSp): region 2.5 shrinks to the corner, and below rated the rotor runs
+  at (K_opt / K)^(1/3) = 1.9 % above its optimal tip-speed ratio, where Cp is flat.
 - Speeds (sec. 7.2): the pitch reference is the rated generator speed; region 3 starts at
   99 % of it (VS_RtGnSp); region 2.5 is an induction-generator line with 10 % slip; the
   generator cut-in is the minimum rotor speed times n_g (5-MW: 670 rpm) and region 2 starts
@@ -20,8 +28,27 @@ Source: Jonkman et al. 2009, NREL/TP-500-38060, chapter 7.
       K_P = 2 I Omega_0 zeta omega_n / (n_g (-dP/dtheta)),
       K_I = I Omega_0 omega_n^2 / (n_g (-dP/dtheta)).
   dP/dtheta is fitted by a straight line over region 3, dP/dtheta(theta) =
-  dP/dtheta(0) (1 + theta / theta_K); theta_K is the gain-schedule constant PC_KK and the
-  gains are computed at theta = 0 (5-MW: dP/dtheta(0) = -25.52e6 W/rad, theta_K = 6.302336 deg).
+  dP/dtheta(theta_s) (1 + (theta - theta_s) / theta_K); theta_K is the gain-schedule constant
+  PC_KK and the gains are computed at theta_s, the first pitch of the fit (5-MW, fitted from
+  theta_s = 0: dP/dtheta(0) = -25.52e6 W/rad, theta_K = 6.302336 deg). Below theta_s the
+  controller holds the gains of theta_s (`BaselineParams.pitch_schedule_start`).
+
+  Why the schedule starts inside region 3 and not at 0 deg: the 5-MW reaches its rated rotor
+  speed at 11.4 m/s with a tip-speed ratio of 7.0 below its optimum 7.55 (its region 2.5), so at
+  rated wind and 0 deg it is off the Cp peak and pitching already sheds power: the line through
+  region 3 meets theta = 0 at -25.5 MW/rad. The IEA-15-240-RWT reaches rated speed and rated
+  power together, at lambda = 0.79168 * 120 / 10.59 = 8.97 against its optimum 9.0 (Gaertner et
+  al. 2020, NREL/TP-5000-75698, Table 1), so at rated wind and 0 deg it sits on the top of
+  Cp(theta), where dCp/dtheta = 0: dP/dtheta at 0 deg is +3.5 MW/rad by the BEM (+1.1 MW/rad
+  on ROSCO's own Cp surface, Cp_Ct_Cq.IEA15MW.txt), and the line through region 3 crosses zero
+  at about 0.3 deg. The gains K ~ 1/(-dP/dtheta) of a fixed closed-loop design then grow
+  without bound towards 0 deg, and a schedule written about theta = 0 has no valid constants
+  (a negative intercept is needed). Written about a pitch inside region 3 it is exact on
+  region 3, and holding the gains below it is what ROSCO does too (its gain table is computed
+  at region-3 operating points only and holds its end values; Abbas et al. 2022, "A reference
+  open-source controller for fixed and floating offshore wind turbines", Wind Energ. Sci. 7,
+  53-73): the pitch loop is weak just above rated, where the rotor itself sheds little power
+  per degree, instead of unbounded.
 
 The rotor model is duck-typed so this module does not depend on windtwin.aero:
 `cp_max`, `tsr_opt` (lambda*), `power_sensitivity(pitch) -> dP/dtheta` (W/rad, at rated rotor
@@ -58,6 +85,12 @@ def region2_gain(rho: float, radius: float, cp_max: float, tsr_opt: float,
     return math.pi * rho * radius**5 * cp_max / (2.0 * tsr_opt**3 * gearbox_ratio**3)
 
 
+def capped_region2_gain(optimal_gain: float, rated_power: float, rated_generator_speed: float) -> float:
+    """K = min(K_opt, VS_RtPwr / VS_RtGnSp^3 (1 - 1e-6)): the optimal-TSR torque curve meets
+    rated torque no earlier than rated speed (module docstring)."""
+    return min(optimal_gain, (1.0 - 1e-6) * rated_power / rated_generator_speed**3)
+
+
 def pitch_gains(inertia: float, rotor_speed: float, gearbox_ratio: float, sensitivity: float,
                 natural_frequency: float = NATURAL_FREQUENCY,
                 damping_ratio: float = DAMPING_RATIO) -> tuple[float, float]:
@@ -70,9 +103,11 @@ def pitch_gains(inertia: float, rotor_speed: float, gearbox_ratio: float, sensit
     return kp, ki
 
 
-def fit_sensitivity(power_sensitivity: Callable[[float], float],
-                    pitches: np.ndarray) -> tuple[float, float]:
-    """Least-squares line dP/dtheta = a + b theta; returns (a = dP/dtheta(0), theta_K = a/b)."""
+def fit_sensitivity(power_sensitivity: Callable[[float], float], pitches: np.ndarray,
+                    start: float = 0.0) -> tuple[float, float]:
+    """Least-squares line dP/dtheta = a + b theta over `pitches`, written about `start`
+    (theta_s): returns (s = a + b theta_s, dP/dtheta there; theta_K = s / b), so that
+    dP/dtheta = s (1 + (theta - theta_s) / theta_K)."""
     pitches = np.asarray(pitches, dtype=float)
     if pitches.size < 2 or not np.all(np.isfinite(pitches)):
         raise InputError("region3_pitch", pitches.tolist(), "two or more finite angles (rad)")
@@ -80,10 +115,12 @@ def fit_sensitivity(power_sensitivity: Callable[[float], float],
     if not np.all(np.isfinite(values)):
         raise InputError("power_sensitivity", values.tolist(), "finite dP/dtheta values")
     slope, intercept = np.polyfit(pitches, values, 1)
-    if not (intercept < 0.0 and slope < 0.0):
-        raise InputError("power_sensitivity", f"a = {intercept:g} W/rad, b = {slope:g} W/rad^2",
-                         "a sensitivity that is negative and grows in magnitude with pitch")
-    return float(intercept), float(intercept / slope)
+    at_start = intercept + slope * start
+    if not (at_start < 0.0 and slope < 0.0):
+        raise InputError("power_sensitivity",
+                         f"{at_start:g} W/rad at {math.degrees(start):.3g} deg, slope {slope:g} W/rad^2",
+                         "a sensitivity that is negative over region 3 and grows in magnitude with pitch")
+    return float(at_start), float(at_start / slope)
 
 
 def _attribute(obj, name: str):
@@ -131,21 +168,24 @@ def tune(turbine, rotor_model, *, natural_frequency: float = NATURAL_FREQUENCY,
     cut_in = (float(op.min_rotor_speed) * n_g if op.min_rotor_speed > 0.0
               else CUT_IN_FRACTION * reference)
     drivetrain_inertia = inertia_rotor + n_g**2 * float(dt.generator_inertia)
-    dpdtheta0, theta_k = fit_sensitivity(sensitivity, pitches)
-    kp, ki = pitch_gains(drivetrain_inertia, rotor_speed, n_g, dpdtheta0,
+    schedule_start = max(0.0, float(np.min(pitches)))
+    dpdtheta_start, theta_k = fit_sensitivity(sensitivity, pitches, schedule_start)
+    kp, ki = pitch_gains(drivetrain_inertia, rotor_speed, n_g, dpdtheta_start,
                          natural_frequency, damping_ratio)
     values = dict(
         cut_in_speed=cut_in,
         region2_start_speed=REGION2_START_FACTOR * cut_in,
         rated_generator_speed=RATED_SPEED_FRACTION * reference,
-        region2_gain=region2_gain(float(turbine.air_density), float(turbine.tip_radius),
-                                  cp_max, tsr_opt, n_g),
+        region2_gain=capped_region2_gain(
+            region2_gain(float(turbine.air_density), float(turbine.tip_radius), cp_max, tsr_opt, n_g),
+            rated_power, RATED_SPEED_FRACTION * reference),
         rated_power=rated_power,
         max_torque=MAX_TORQUE_FACTOR * rated_torque,
         max_torque_rate=TORQUE_RATE_PER_RATED_TORQUE * rated_torque,
         pitch_kp=kp,
         pitch_ki=ki,
         pitch_kk=theta_k,
+        pitch_schedule_start=schedule_start,
         reference_speed=reference,
         generator_efficiency=eta,
     )

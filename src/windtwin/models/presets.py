@@ -1,4 +1,9 @@
-"""Parameter presets of the bond graph sub-models; `paper` is the seed paper's Table 5.
+"""Parameter presets of the bond graph sub-models: `paper` is the seed paper's Table 5; any
+turbine (`nrel5mw`, `iea15mw`, or a windtwin turbine file) gives its reduced parameters.
+
+A turbine's values are those the twin runs with: `windtwin.turbine.reduction.reduce(turbine,
+n_elements)`, whose blade, drivetrain and tower groups are keyed as these presets (see
+docs/turbines.md for the method); each note names the turbine and its source.
 
 Each preset is a dict name -> (value, unit, note), keyed as docs/design.md fixes (blade I{i},
 C{i}, R{i}; drivetrain J_ls ... B_g; tower I_t, C_t, R_t, m_1, m_2). Table 5 of the paper is
@@ -104,12 +109,41 @@ def paper(n_elements: int = 3) -> dict:
 
 PRESETS = {"paper": paper}
 
+# Units of the reduced parameters, by the name's stem (as the paper preset gives them).
+REDUCED_UNITS = {"I": "kg", "C": "m/N", "R": "N s/m", "J_ls": "kg m^2", "J_G1": "kg m^2", "J_G2": "kg m^2",
+                 "J_g": "kg m^2", "B_r": "N m s/rad", "B_ls": "N m s/rad", "B_hs": "N m s/rad",
+                 "B_g": "N m s/rad", "R_g": "N m s/rad", "K_ls": "N m/rad", "K_hs": "N m/rad", "n_g": "-",
+                 "I_t": "kg", "C_t": "m/N", "R_t": "N s/m", "m_1": "-", "m_2": "-"}
+
+
+def turbine_preset(name: str, n_elements: int = 3) -> dict:
+    """A turbine's reduced parameters (a turbine preset name or a turbine file): name ->
+    (value, unit, note)."""
+    from pathlib import Path
+
+    from windtwin.turbine import PRESETS as TURBINES, load
+    from windtwin.turbine.reduction import reduce
+
+    if name not in TURBINES and not Path(name).is_file():
+        raise InputError("--preset", name, "paper (Table 5), a turbine preset (" + ", ".join(
+            t for t in TURBINES if t != "paper") + ") or a windtwin turbine file")
+    turbine = load(name)
+    reduced = reduce(turbine, n_elements=check_n_elements(n_elements))
+    note = f"reduced from turbine {turbine.name} ({n_elements} blade elements; windtwin.turbine.reduction)"
+    out = {}
+    for group in (reduced.blade, reduced.drivetrain, reduced.tower):
+        for key, value in group.items():
+            unit = REDUCED_UNITS.get(key, REDUCED_UNITS.get(key.rstrip("0123456789"), ""))
+            out[key] = (float(value), unit, note)
+    return out
+
 
 def preset(name: str, n_elements: int = 3) -> dict:
-    """A preset by name: dict parameter -> (value, unit, note)."""
-    if name not in PRESETS:
-        raise InputError("preset", name, f"one of {sorted(PRESETS)}")
-    return PRESETS[name](n_elements)
+    """A preset by name (`paper`) or a turbine's reduced parameters (`nrel5mw`, `iea15mw`, a
+    turbine file): dict parameter -> (value, unit, note)."""
+    if name in PRESETS:
+        return PRESETS[name](n_elements)
+    return turbine_preset(name, n_elements)
 
 
 def values(name: str = "paper", n_elements: int = 3) -> dict:

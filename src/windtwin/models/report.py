@@ -8,7 +8,8 @@ causality per element, lagrange_residual (0.0 when the bond graph and the indepe
 derivation, windtwin.models.lagrange, are the same equations), structurally_controllable and
 structurally_observable (windtwin.bondgraph's structural analysis).
 
-Parameters come from a preset (windtwin.models.presets) or a JSON/YAML file, then overrides;
+Parameters come from a preset (windtwin.models.presets: `paper`, or a turbine preset or turbine
+file reduced as the twin runs it) or a JSON/YAML file, then overrides;
 each is checked against the kind of element that uses it (masses, inertias, compliances,
 stiffnesses, moduli and ratios > 0, dampers >= 0). Error fields name the command-line option
 a value came from (`--set`, `--params`, `--elements`, `--blades`), the way users give them.
@@ -140,11 +141,14 @@ def resolve_parameters(model: str, preset: str, n_elements: int, overrides: Mapp
 
 def modes(A: np.ndarray) -> tuple[list, list]:
     """Frequencies |lambda| / 2 pi (Hz) and damping ratios -Re(lambda) / |lambda| of the
-    poles: one entry per complex-conjugate pair and one per real pole, by frequency."""
+    poles: one entry per complex-conjugate pair and one per real pole, by frequency. A pole
+    within rounding of 0 (the free rotation of a drivetrain without bearing friction, B_r = 0,
+    as in the turbine presets) is 0 Hz with damping ratio 0, not +-1 from its rounding sign."""
     lam = np.linalg.eigvals(A)
     scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
     keep = [l for l in lam if l.imag >= -1e-9 * scale]  # drop the lower member of each pair
     keep = [complex(l.real, 0.0) if abs(l.imag) <= 1e-9 * scale else l for l in keep]
+    keep = [0j if abs(l) <= 1e-12 * scale else l for l in keep]
     keep.sort(key=lambda l: (abs(l), l.imag))
     freqs = [abs(l) / (2 * math.pi) for l in keep]
     zetas = [(-l.real / abs(l)) if abs(l) > 0 else 0.0 for l in keep]

@@ -21,7 +21,7 @@ from windtwin.turbine.model import Airfoil, Polar
 
 def read_airfoilinfo(path: str | Path, name: str | None = None) -> Airfoil:
     """Read an AirfoilInfo file into an `Airfoil` named `name` (default: the file's stem)."""
-    fast = FastFile(path)
+    fast = FastFile(path, header_lines=0, field="airfoil file")
     n_tables = fast.int("NumTabs")
     if n_tables < 1:
         raise InputError("NumTabs", n_tables, "at least 1 table", where=fast.where(fast.cursor - 1))

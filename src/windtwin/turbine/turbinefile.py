@@ -147,10 +147,15 @@ def dumps(turbine: Turbine) -> str:
                               width=100, allow_unicode=True)
 
 
+def validate(turbine: Turbine, where: str = "") -> None:
+    """Check a Turbine against the turbine-file schema (an importer's result, before use)."""
+    schema.validate(to_dict(turbine), where=where)
+
+
 def save(turbine: Turbine, path: str | Path) -> Path:
     """Write `turbine` to a windtwin turbine file at `path` (validated first)."""
     path = Path(path)
-    schema.validate(to_dict(turbine), where=str(path))
+    validate(turbine, where=str(path))
     try:
         path.write_text(dumps(turbine), encoding="utf-8")
     except OSError as exc:
@@ -168,4 +173,11 @@ def load(name_or_path: str | Path) -> Turbine:
         if not path.exists():
             raise InputError("turbine", text_name,
                              f"a preset ({', '.join(PRESETS)}) or an existing turbine file")
-    return from_dict(load_yaml(path, "turbine"), where=str(path))
+    if path.suffix.lower() == ".fst":
+        raise InputError("turbine", text_name, "a windtwin turbine file (this is an OpenFAST deck: "
+                         f"convert it first, windtwin import openfast {text_name} --out TURBINE.yaml)")
+    data = load_yaml(path, "turbine")
+    if isinstance(data, dict) and "windIO_version" in data:
+        raise InputError("turbine", text_name, "a windtwin turbine file (this is a windIO file: "
+                         f"convert it first, windtwin import windio {text_name} --out TURBINE.yaml)")
+    return from_dict(data, where=str(path))

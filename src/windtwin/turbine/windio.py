@@ -5,7 +5,8 @@ assembly (blades, hub height, rated power, cut-in/out), components.blade (refere
 the blade length, outer_shape chord/twist/airfoils at non-dimensional span, structure
 elastic_properties: inertia_matrix mass, stiffness_matrix K44 and K55, the bending
 stiffnesses; flapwise is taken as the smaller of the two over the outer 70 % of the span,
-because the IEA-15 file's K44 is the larger although the schema text calls it flapwise), components.hub (diameter, cone_angle, elastic_properties mass and inertia[0] about the
+because the IEA-15 file's K44 is the larger although the schema text calls it flapwise),
+components.hub (diameter, cone_angle, elastic_properties mass and inertia[0] about the
 shaft), components.drivetrain (outer_shape uptilt and overhang, gearbox gear_ratio and
 efficiency, generator elastic_properties inertia[0] about the shaft, elastic_properties
 mass, spring_constant and damping_coefficient of the shaft), components.yaw mass,
@@ -19,6 +20,12 @@ windIO's stiffness-proportional mu, converted to a first-mode ratio zeta = mu om
 non-zero, else `default_damping_ratio`; blade stations are the outer-shape chord grid and the
 airfoil at a station is the nearest airfoil_position label. Angles in the file are degrees
 including airfoil polar angles of attack (degrees in windIO 2.x, converted to radians).
+
+The file is read through `windtwin.yamlio.load_yaml` (size, depth, alias limits) and every
+value is checked where it is taken: a missing entry, a text where a number belongs
+(`number_of_blades: three`), a NaN, a `values` array shorter than its `grid`, a polar whose
+angles of attack do not increase: each is one InputError naming the dotted entry, the value
+(shortened) and what was expected. A polar is never repaired (no point is dropped).
 """
 
 from __future__ import annotations
@@ -27,32 +34,88 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from windtwin.errors import InputError
 from windtwin.turbine.model import (
     Airfoil, BladeAero, BladeStructure, Drivetrain, Operation, Polar, Tower, Turbine,
 )
+from windtwin.yamlio import load_yaml, short
+
+_REQUIRED = object()
 
 
-def _get(data, dotted: str, where: str):
+def _shown(value):
+    """A value for a message: a number or short text as it is, anything else shortened."""
+    if value is None or isinstance(value, (bool, int, float)) or (isinstance(value, str) and len(value) <= 60):
+        return value
+    return short(value, 60)
+
+
+def _get(data, dotted: str, where: str, default=_REQUIRED, prefix: str = ""):
+    """The entry at `dotted` below the mapping `data` (`prefix`: where `data` sits, for the
+    message); `default` when absent, if given."""
     node = data
     for part in dotted.split("."):
         if not isinstance(node, dict) or part not in node:
-            raise InputError(dotted, None, "this windIO entry to be present", where)
+            if default is not _REQUIRED:
+                return default
+            raise InputError(prefix + dotted, None, "this windIO entry to be present", where)
         node = node[part]
     return node
 
 
-def _series(data, dotted: str, where: str) -> tuple[np.ndarray, np.ndarray]:
-    node = _get(data, dotted, where)
-    if "grid" not in node or "values" not in node:
-        raise InputError(dotted, None, "a {grid, values} pair", where)
-    grid = np.asarray(node["grid"], dtype=float)
-    values = np.asarray(node["values"], dtype=float)
-    if grid.shape != values.shape:
-        raise InputError(f"{dotted}.values", f"{values.size} values", f"{grid.size}, as many as grid", where)
-    return grid, values
+def _mapping(data, dotted: str, where: str, prefix: str = "", default=_REQUIRED) -> dict:
+    node = _get(data, dotted, where, default, prefix)
+    if not isinstance(node, dict):
+        raise InputError(prefix + dotted, _shown(node), "a mapping of windIO entries", where)
+    return node
+
+
+def _number(data, dotted: str, where: str, default=_REQUIRED, prefix: str = "") -> float:
+    value = _get(data, dotted, where, default, prefix)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(prefix + dotted, _shown(value), "a finite number", where)
+    return float(value)
+
+
+def _count(data, dotted: str, where: str, prefix: str = "") -> int:
+    value = _get(data, dotted, where, prefix=prefix)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InputError(prefix + dotted, _shown(value), "a whole number >= 1", where)
+    return value
+
+
+def _array(data, dotted: str, where: str, prefix: str = "", size: int | None = None) -> np.ndarray:
+    """A non-empty list of finite numbers (`size`: exactly that many)."""
+    value = _get(data, dotted, where, prefix=prefix)
+    name = prefix + dotted
+    if not isinstance(value, list) or not value:
+        raise InputError(name, _shown(value), "a non-empty list of numbers", where)
+    for i, item in enumerate(value):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+            raise InputError(f"{name}[{i}]", _shown(item), "a finite number", where)
+    if size is not None and len(value) != size:
+        raise InputError(name, f"{len(value)} values", f"{size}, as many as its grid", where)
+    return np.asarray(value, dtype=float)
+
+
+def _grid(data, dotted: str, where: str, prefix: str = "") -> np.ndarray:
+    """A grid: finite numbers, strictly increasing (a repeated or falling station is refused,
+    never dropped)."""
+    grid = _array(data, dotted, where, prefix)
+    steps = np.diff(grid)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        raise InputError(f"{prefix}{dotted}[{i}]", float(grid[i]),
+                         f"values strictly increasing (the one before is {grid[i - 1]:g})", where)
+    return grid
+
+
+def _series(data, dotted: str, where: str, prefix: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """A {grid, values} pair of equal lengths, grid increasing."""
+    _mapping(data, dotted, where, prefix)
+    grid = _grid(data, f"{dotted}.grid", where, prefix)
+    return grid, _array(data, f"{dotted}.values", where, prefix, size=grid.size)
 
 
 def _positive(name: str, values: np.ndarray, where: str) -> None:
@@ -61,52 +124,121 @@ def _positive(name: str, values: np.ndarray, where: str) -> None:
         raise InputError(f"{name}[{bad[0]}]", float(values[bad[0]]), "a positive value", where)
 
 
+def _damping_mu(elastic: dict, index: int, prefix: str, where: str) -> float:
+    """mu[index] of windIO's stiffness-proportional structural damping (0 when absent)."""
+    if "structural_damping" not in elastic:
+        return 0.0
+    mu = _array(elastic, "structural_damping.mu", where, prefix, size=6)
+    return float(mu[index])
+
+
+def _polar(re_set, prefix: str, where: str) -> Polar:
+    """One re_set: cl on its own angle-of-attack grid (deg), cd and cm interpolated onto it."""
+    if not isinstance(re_set, dict):
+        raise InputError(prefix, _shown(re_set), "a mapping with cl, cd (and cm) tables", where)
+    alpha_deg, cl = _series(re_set, "cl", where, prefix + ".")
+    cd_grid, cd = _series(re_set, "cd", where, prefix + ".")
+    alpha = np.radians(alpha_deg)
+    cm = np.zeros_like(alpha)
+    if "cm" in re_set:
+        cm_grid, cm_values = _series(re_set, "cm", where, prefix + ".")
+        cm = np.interp(alpha, np.radians(cm_grid), cm_values)
+    return Polar(alpha=alpha, cl=cl, cd=np.interp(alpha, np.radians(cd_grid), cd), cm=cm,
+                 re=_number(re_set, "re", where, 0.0, prefix + "."))
+
+
+def _airfoils(data, used: list[str], path: Path, where: str) -> dict[str, Airfoil]:
+    entries = _get(data, "airfoils", where)
+    if not isinstance(entries, list):
+        raise InputError("airfoils", _shown(entries), "a list of airfoils", where)
+    airfoils = {}
+    for k, entry in enumerate(entries):
+        if not isinstance(entry, dict) or "name" not in entry:
+            raise InputError(f"airfoils[{k}]", _shown(entry), "an airfoil mapping with a name", where)
+        af_name = str(entry["name"])
+        if af_name not in used:
+            continue
+        polars_node = entry.get("polars") or []
+        if not isinstance(polars_node, list):
+            raise InputError(f"airfoils.{af_name}.polars", _shown(polars_node), "a list of polar configurations",
+                             where)
+        index = next((i for i, p in enumerate(polars_node)
+                      if isinstance(p, dict) and p.get("configuration", "default") == "default"), 0)
+        config = polars_node[index] if polars_node else None
+        if not isinstance(config, dict) or not isinstance(config.get("re_sets"), list) or not config["re_sets"]:
+            raise InputError(f"airfoils.{af_name}.polars", None, "at least one re_set", where)
+        prefix = f"airfoils.{af_name}.polars[{index}].re_sets"
+        polars = [_polar(re_set, f"{prefix}[{i}]", where) for i, re_set in enumerate(config["re_sets"])]
+        airfoils[af_name] = Airfoil(name=af_name, polars=polars,
+                                    thickness=_number(entry, "rthick", where, 0.0, f"airfoils.{af_name}."),
+                                    source=f"windIO file {path.name}, airfoils.{af_name}")
+    for af_name in used:
+        if af_name not in airfoils:
+            raise InputError("components.blade.outer_shape.airfoils", af_name,
+                             "an airfoil defined in the top-level airfoils list", where)
+    return airfoils
+
+
+def _station_airfoils(blade: dict, c_grid: np.ndarray, where: str) -> list[str]:
+    """The nearest airfoil_position label at each chord station."""
+    prefix = "components.blade."
+    positions = _get(blade, "outer_shape.airfoils", where, prefix=prefix)
+    if not isinstance(positions, list) or not positions:
+        raise InputError(prefix + "outer_shape.airfoils", _shown(positions), "a list of airfoil positions", where)
+    spans, names = [], []
+    for i, entry in enumerate(positions):
+        spans.append(_number(entry, "spanwise_position", where, prefix=f"{prefix}outer_shape.airfoils[{i}]."))
+        names.append(str(_get(entry, "name", where, prefix=f"{prefix}outer_shape.airfoils[{i}].")))
+    spans = np.asarray(spans)
+    return [names[int(np.argmin(np.abs(spans - g)))] for g in c_grid]
+
+
 def import_windio(path: str | Path, *, name: str | None = None, rated_wind: float = 0.0,
                   default_damping_ratio: float = 0.01) -> Turbine:
     """Read a windIO 2.x turbine file into a Turbine (see the module docstring)."""
+    from windtwin.turbine.turbinefile import validate
+
     path = Path(path)
     where = str(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError("windio file", where, f"a readable file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise InputError("windio file", where, f"valid YAML ({exc})") from None
+    data = load_yaml(path, "windio file")
+    if not isinstance(data, dict):
+        found = "an empty file" if data is None else f"a YAML {type(data).__name__}"
+        raise InputError("windio file", found,
+                         "a YAML mapping (a windIO turbine: windIO_version, assembly, components, airfoils)",
+                         where)
     version = str(data.get("windIO_version", ""))
     if not version.startswith("2"):
-        raise InputError("windIO_version", version or None, "2.x (the windIO 2 layout)", where)
-    asm = _get(data, "assembly", where)
-    comp = _get(data, "components", where)
-    n_blades = int(_get(asm, "number_of_blades", where))
-    hub_height = float(_get(asm, "hub_height", where))
+        raise InputError("windIO_version", _shown(version) if version else None, "2.x (the windIO 2 layout)", where)
+    asm = _mapping(data, "assembly", where)
+    comp = _mapping(data, "components", where)
+    n_blades = _count(asm, "number_of_blades", where, "assembly.")
+    hub_height = _number(asm, "hub_height", where, prefix="assembly.")
 
-    hub = comp["hub"]
-    hub_radius = 0.5 * float(_get(hub, "diameter", where))
-    precone = -math.radians(float(hub.get("cone_angle", 0.0)))  # windIO cone > 0 tilts blades upwind = ElastoDyn PreCone < 0
-    blade = comp["blade"]
-    z_grid, z = _series(blade, "reference_axis.z", where)
+    hub = _mapping(comp, "hub", where, "components.")
+    hub_radius = 0.5 * _number(hub, "diameter", where, prefix="components.hub.")
+    # windIO cone > 0 tilts blades upwind = ElastoDyn PreCone < 0
+    precone = -math.radians(_number(hub, "cone_angle", where, 0.0, "components.hub."))
+    blade = _mapping(comp, "blade", where, "components.")
+    bp = "components.blade."
+    z_grid, z = _series(blade, "reference_axis.z", where, bp)
     blade_length = float(z[-1] - z[0])
     tip_radius = hub_radius + blade_length
 
     # aerodynamic stations: chord grid; twist interpolated onto it
-    c_grid, chord = _series(blade, "outer_shape.chord", where)
-    t_grid, twist_deg = _series(blade, "outer_shape.twist", where)
+    c_grid, chord = _series(blade, "outer_shape.chord", where, bp)
+    t_grid, twist_deg = _series(blade, "outer_shape.twist", where, bp)
     twist = np.radians(np.interp(c_grid, t_grid, twist_deg))
-    positions = blade["outer_shape"].get("airfoils")
-    if not positions:
-        raise InputError("components.blade.outer_shape.airfoils", None, "airfoil positions", where)
-    pos_span = np.array([float(p["spanwise_position"]) for p in positions])
-    pos_name = [str(p["name"]) for p in positions]
-    station_af = [pos_name[int(np.argmin(np.abs(pos_span - g)))] for g in c_grid]
-    _positive("components.blade.outer_shape.chord.values", chord, where)
+    station_af = _station_airfoils(blade, c_grid, where)
+    _positive(bp + "outer_shape.chord.values", chord, where)
 
     # structure
-    ep = _get(blade, "structure.elastic_properties", where)
-    s_grid = np.asarray(_get(ep, "inertia_matrix.grid", where), dtype=float)
-    mass = np.asarray(_get(ep, "inertia_matrix.mass", where), dtype=float)
-    k_grid = np.asarray(_get(ep, "stiffness_matrix.grid", where), dtype=float)
-    k44 = np.interp(s_grid, k_grid, np.asarray(_get(ep, "stiffness_matrix.K44", where), dtype=float))
-    k55 = np.interp(s_grid, k_grid, np.asarray(_get(ep, "stiffness_matrix.K55", where), dtype=float))
+    ep = _mapping(blade, "structure.elastic_properties", where, bp)
+    ep_prefix = bp + "structure.elastic_properties."
+    s_grid = _grid(ep, "inertia_matrix.grid", where, ep_prefix)
+    mass = _array(ep, "inertia_matrix.mass", where, ep_prefix, size=s_grid.size)
+    k_grid = _grid(ep, "stiffness_matrix.grid", where, ep_prefix)
+    k44 = np.interp(s_grid, k_grid, _array(ep, "stiffness_matrix.K44", where, ep_prefix, size=k_grid.size))
+    k55 = np.interp(s_grid, k_grid, _array(ep, "stiffness_matrix.K55", where, ep_prefix, size=k_grid.size))
     # The schema text calls K44 flapwise, but in the IEA-15 file K44 is the larger bending
     # stiffness over the outer blade (edgewise, by the blade's shape); the flapwise EI is the
     # smaller one there, whichever index carries it.
@@ -114,81 +246,60 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
     flap, edge = (k44, k55) if np.mean(k44[outer]) <= np.mean(k55[outer]) else (k55, k44)
     _positive("blade inertia_matrix.mass", mass, where)
     _positive("blade stiffness_matrix.K44", flap, where)
-    mu_blade = float(ep.get("structural_damping", {}).get("mu", [0.0] * 6)[3 if flap is k44 else 4])
+    mu_blade = _damping_mu(ep, 3 if flap is k44 else 4, ep_prefix, where)
 
     # tower
-    tower = comp["tower"]
-    tz_grid, tz = _series(tower, "reference_axis.z", where)
-    tep = _get(tower, "structure.elastic_properties", where)
-    tm_grid = np.asarray(_get(tep, "inertia_matrix.grid", where), dtype=float)
-    t_mass = np.asarray(_get(tep, "inertia_matrix.mass", where), dtype=float)
-    tk_grid = np.asarray(_get(tep, "stiffness_matrix.grid", where), dtype=float)
-    t_ei = np.interp(tm_grid, tk_grid, np.asarray(_get(tep, "stiffness_matrix.K44", where), dtype=float))
+    tower = _mapping(comp, "tower", where, "components.")
+    tp = "components.tower."
+    tz_grid, tz = _series(tower, "reference_axis.z", where, tp)
+    tep = _mapping(tower, "structure.elastic_properties", where, tp)
+    tep_prefix = tp + "structure.elastic_properties."
+    tm_grid = _grid(tep, "inertia_matrix.grid", where, tep_prefix)
+    t_mass = _array(tep, "inertia_matrix.mass", where, tep_prefix, size=tm_grid.size)
+    tk_grid = _grid(tep, "stiffness_matrix.grid", where, tep_prefix)
+    t_ei = np.interp(tm_grid, tk_grid, _array(tep, "stiffness_matrix.K44", where, tep_prefix, size=tk_grid.size))
     t_height = np.interp(tm_grid, tz_grid, tz) - tz[0]
     _positive("tower inertia_matrix.mass", t_mass, where)
     _positive("tower stiffness_matrix.K44", t_ei, where)
-    mu_tower = float(tep.get("structural_damping", {}).get("mu", [0.0] * 6)[3])
+    mu_tower = _damping_mu(tep, 3, tep_prefix, where)
 
     # drivetrain
-    dtc = comp["drivetrain"]
-    gear_ratio = float(dtc.get("gearbox", {}).get("gear_ratio", 1.0))
-    gen_ep = _get(dtc, "generator.elastic_properties", where)
-    dt_ep = _get(dtc, "elastic_properties", where)
-    hub_ep = _get(hub, "elastic_properties", where)
-    efficiency = float(dtc.get("generator", {}).get("efficiency", dtc.get("gearbox", {}).get("efficiency", 1.0)))
-    shaft_tilt = math.radians(float(_get(dtc, "outer_shape.uptilt", where)))
-    overhang = -float(_get(dtc, "outer_shape.overhang", where))  # ElastoDyn sign: upwind negative
+    dp = "components.drivetrain."
+    dtc = _mapping(comp, "drivetrain", where, "components.")
+    gear_ratio = _number(dtc, "gearbox.gear_ratio", where, 1.0, dp)
+    if gear_ratio <= 0:
+        raise InputError(dp + "gearbox.gear_ratio", gear_ratio, "a gear ratio > 0", where)
+    gen_inertia = _array(dtc, "generator.elastic_properties.inertia", where, dp)
+    dt_ep = _mapping(dtc, "elastic_properties", where, dp)
+    hub_inertia = _array(hub, "elastic_properties.inertia", where, "components.hub.")
+    efficiency = _number(dtc, "generator.efficiency", where,
+                         _number(dtc, "gearbox.efficiency", where, 1.0, dp), dp)
     drivetrain = Drivetrain(
         gearbox_ratio=gear_ratio,
-        generator_inertia=float(gen_ep["inertia"][0]) / gear_ratio**2,  # about the shaft -> HSS
-        hub_inertia=float(hub_ep["inertia"][0]),
-        shaft_stiffness=float(_get(dt_ep, "spring_constant", where)),
-        shaft_damping=float(dt_ep.get("damping_coefficient", 0.0)),
+        generator_inertia=float(gen_inertia[0]) / gear_ratio**2,  # about the shaft -> HSS
+        hub_inertia=float(hub_inertia[0]),
+        shaft_stiffness=_number(dt_ep, "spring_constant", where, prefix=dp + "elastic_properties."),
+        shaft_damping=_number(dt_ep, "damping_coefficient", where, 0.0, dp + "elastic_properties."),
         generator_efficiency=min(1.0, max(efficiency, 1e-6)),
     )
-    nacelle_mass = float(_get(dt_ep, "mass", where))
-    yaw_mass = float(comp.get("yaw", {}).get("elastic_properties", {}).get("mass", 0.0))
+    shaft_tilt = math.radians(_number(dtc, "outer_shape.uptilt", where, prefix=dp))
+    overhang = -_number(dtc, "outer_shape.overhang", where, prefix=dp)  # ElastoDyn sign: upwind negative
+    nacelle_mass = _number(dt_ep, "mass", where, prefix=dp + "elastic_properties.")
+    yaw_mass = _number(comp, "yaw.elastic_properties.mass", where, 0.0, "components.")
 
-    control = data.get("control", {})
+    control = _mapping(data, "control", where, default={})
     rpm = 2 * math.pi / 60
+    rated_power = (_number(control, "rated_power", where, prefix="control.") if "rated_power" in control
+                   else _number(asm, "rated_power", where, prefix="assembly."))
     operation = Operation(
-        rated_power=float(control.get("rated_power", _get(asm, "rated_power", where))),
-        rated_rotor_speed=float(_get(control, "rated_rotor_speed", where)) * rpm,
-        cut_in=float(asm.get("cut_in_wind_speed", 3.0)),
+        rated_power=rated_power,
+        rated_rotor_speed=_number(control, "rated_rotor_speed", where, prefix="control.") * rpm,
+        cut_in=_number(asm, "cut_in_wind_speed", where, 3.0, "assembly."),
         rated_wind=rated_wind,
-        cut_out=float(asm.get("cut_out_wind_speed", 25.0)),
-        min_rotor_speed=float(control.get("min_rotor_speed", 0.0)) * rpm,
+        cut_out=_number(asm, "cut_out_wind_speed", where, 25.0, "assembly."),
+        min_rotor_speed=_number(control, "min_rotor_speed", where, 0.0, "control.") * rpm,
     )
-
-    used = sorted(set(station_af))
-    airfoils = {}
-    for entry in data.get("airfoils", []):
-        af_name = str(entry.get("name"))
-        if af_name not in used:
-            continue
-        polars_node = entry.get("polars") or []
-        config = next((p for p in polars_node if p.get("configuration", "default") == "default"),
-                      polars_node[0] if polars_node else None)
-        if not config or not config.get("re_sets"):
-            raise InputError(f"airfoils.{af_name}.polars", None, "at least one re_set", where)
-        polars = []
-        for re_set in config["re_sets"]:
-            # windIO 2.x gives angles of attack in degrees (turbine_schema.yaml, grid_aoa)
-            alpha = np.radians(np.asarray(re_set["cl"]["grid"], dtype=float))
-            cl = np.asarray(re_set["cl"]["values"], dtype=float)
-            cd = np.interp(alpha, np.radians(np.asarray(re_set["cd"]["grid"], dtype=float)),
-                           np.asarray(re_set["cd"]["values"], dtype=float))
-            cm = np.interp(alpha, np.radians(np.asarray(re_set["cm"]["grid"], dtype=float)),
-                           np.asarray(re_set["cm"]["values"], dtype=float)) if "cm" in re_set else np.zeros_like(alpha)
-            keep = np.concatenate([[True], np.diff(alpha) > 0])
-            polars.append(Polar(alpha=alpha[keep], cl=cl[keep], cd=cd[keep], cm=cm[keep],
-                                re=float(re_set.get("re", 0.0))))
-        airfoils[af_name] = Airfoil(name=af_name, polars=polars, thickness=float(entry.get("rthick", 0.0)),
-                                    source=f"windIO file {path.name}, airfoils.{af_name}")
-    for af_name in used:
-        if af_name not in airfoils:
-            raise InputError("components.blade.outer_shape.airfoils", af_name,
-                             "an airfoil defined in the top-level airfoils list", where)
+    airfoils = _airfoils(data, sorted(set(station_af)), path, where)
 
     def zeta(mu: float, stiff, mass_d, station) -> float:
         if mu <= 0:
@@ -212,7 +323,7 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         notes.append(f"blade bending damping not given (mu = 0): {default_damping_ratio:g} of critical assumed")
     if mu_tower <= 0:
         notes.append(f"tower bending damping not given (mu = 0): {default_damping_ratio:g} of critical assumed")
-    return Turbine(
+    turbine = Turbine(
         name=name or str(data.get("name", path.stem)),
         n_blades=n_blades,
         hub_radius=hub_radius,
@@ -221,7 +332,7 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         precone=precone,
         shaft_tilt=shaft_tilt,
         overhang=overhang,
-        hub_mass=float(_get(hub_ep, "mass", where)),
+        hub_mass=_number(hub, "elastic_properties.mass", where, prefix="components.hub."),
         nacelle_mass=nacelle_mass,
         yaw_bearing_mass=yaw_mass,
         blade_aero=BladeAero(r=hub_radius + c_grid * blade_length, chord=chord, twist=twist,
@@ -234,3 +345,5 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         source=(f"windIO {version} file {path.name} (windio package {windio_version}); tower clamped at "
                 f"z = {tz[0]:g} m, monopile left out; " + "; ".join(notes)),
     )
+    validate(turbine, where=where)
+    return turbine
