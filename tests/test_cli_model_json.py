@@ -151,3 +151,45 @@ def test_missing_parameter_in_a_params_file(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["eigenfrequencies_hz"][0] == pytest.approx(
         np.sqrt(1e6 / 1e5) / (2 * np.pi), rel=1e-3)
+
+
+# -- turbine presets and files (issue 11: `model` worked only for `paper`) ----------------------
+
+@pytest.fixture(scope="module")
+def iea15_file(tmp_path_factory):
+    from windtwin.turbine import load, save
+
+    return str(save(load("iea15mw"), tmp_path_factory.mktemp("model") / "iea15.yaml"))
+
+
+@pytest.mark.parametrize("name", ["blade", "drivetrain", "tower", "turbine"])
+@pytest.mark.parametrize("source", ["nrel5mw", "iea15mw", "FILE"])
+def test_turbine_presets_give_the_reduced_parameters(capsys, name, source, iea15_file):
+    """`--preset nrel5mw|iea15mw|FILE`: the parameters are the turbine's reduction (what the twin
+    runs), the Lagrange check still holds, and the bond graph's own poles give the reduction's
+    blade and tower frequencies (two computations: state-space eigenvalues of the bond graph
+    against the reduction's chain and modal formulas)."""
+    from windtwin.turbine import load
+    from windtwin.turbine.reduction import reduce
+
+    preset = iea15_file if source == "FILE" else source
+    d = model_json(capsys, name, "--preset", preset)
+    reduced = reduce(load(preset), n_elements=3)
+    expected = {**reduced.blade, **reduced.drivetrain, **reduced.tower}
+    assert {k: v["value"] for k, v in d["parameters"].items()} == {k: expected[k] for k in d["parameters"]}
+    assert all(v["unit"] for v in d["parameters"].values())
+    assert d["lagrange_residual"] == 0.0
+    undamped = d["undamped_eigenfrequencies_hz"]
+    if name == "blade":
+        assert undamped[0] == pytest.approx(reduced.frequencies["blade_flap_1"]["reduced_hz"], rel=1e-9)
+    if name == "tower":
+        assert undamped[0] == pytest.approx(reduced.frequencies["tower_fa_1"]["reduced_hz"], rel=1e-9)
+    if name == "drivetrain":   # free rotation without bearing friction: one pole at 0 Hz
+        assert d["eigenfrequencies_hz"][0] == 0.0 and d["damping_ratios"][0] == 0.0
+
+
+def test_unknown_turbine_preset_is_one_line(capsys):
+    assert main(["model", "tower", "--preset", "vestas"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "--preset = 'vestas': expected paper (Table 5), a turbine preset (nrel5mw, iea15mw)" in err

@@ -158,6 +158,38 @@ def test_pi_design_gives_the_designed_speed_response():
         assert np.max(np.abs(np.array(errors) - expected)) < 0.02 * d0, theta0
 
 
+def test_schedule_start_shifts_the_schedule_and_holds_the_gains_below_it():
+    """A tuned schedule written about theta_s > 0 (pitch_schedule_start): GK = 1 at and below
+    theta_s, 1/2 at theta_s + theta_K; the law acts on x = theta - theta_s, so the speed
+    response is the designed one with x0 = theta0 - theta_s in place of theta0 (the derivation
+    of the test above), not one slowed by 1 + theta_s/theta_K as the unshifted product
+    GK (KP e + KI int e) would be."""
+    start = math.radians(4.0)
+    a, theta_k = -25.52e6, math.radians(6.302336)     # the sensitivity at theta_s and its PC_KK
+    held = BaselineParams(pitch_schedule_start=start, corner_frequency=2000.0, max_pitch_rate=50.0)
+    c = BaselineController(held)
+    assert c.gain_schedule(0.0) == c.gain_schedule(start) == 1.0
+    assert c.gain_schedule(start + held.pitch_kk) == pytest.approx(0.5)
+    # theta_s = 0 is DISCON's schedule, which goes on below 0
+    assert BaselineController(P).gain_schedule(-0.05) == pytest.approx(1 / (1 - 0.05 / P.pitch_kk))
+    theta0 = start + 0.1
+    c.initialize(N_G * RATED_ROTOR_SPEED, theta0, 0.0)
+    h, d0 = 0.002, 0.002 * RATED_ROTOR_SPEED
+    omega, errors = RATED_ROTOR_SPEED + d0, []
+    for k in range(1, 10001):
+        pitch, _ = c.step(k * h, h, N_G * omega)
+        x, x0 = pitch - start, theta0 - start
+        dp = a * ((x - x0) + (x**2 - x0**2) / (2 * theta_k))
+        omega += h * (dp / RATED_ROTOR_SPEED) / INERTIA
+        errors.append(omega - RATED_ROTOR_SPEED)
+    t = np.arange(1, 10001) * h
+    g = (1 + 0.1 / theta_k) / (1 + 2 * 0.1 / theta_k)
+    wn, zeta = 0.6 * math.sqrt(g), 0.7 * math.sqrt(g)
+    wd = wn * math.sqrt(1 - zeta**2)
+    expected = d0 * np.exp(-zeta * wn * t) * (np.cos(wd * t) - zeta * wn / wd * np.sin(wd * t))
+    assert np.max(np.abs(np.array(errors) - expected)) < 0.02 * d0
+
+
 def test_closed_loop_with_constant_power_returns_to_reference():
     """Full controller (filter, constant-power torque, limits) on a rigid rotor after a wind
     step in region 3: speed back at PC_RefSpd and electrical power back at 5 MW."""

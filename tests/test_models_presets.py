@@ -52,4 +52,4 @@ def test_drivetrain_first_torsional_frequency_two_inertia_estimate():
 
 def test_unknown_preset():
     with pytest.raises(InputError, match="preset"):
-        presets.preset("nrel5mw")
+        presets.preset("no-such-turbine")

@@ -21,14 +21,16 @@ logic this class follows call for call:
        where the line meets K w^2.
    Then T <= VS_MaxTq and |dT/dt| <= VS_MaxRat.
 3. Collective pitch PI on the speed error e = w - PC_RefSpd (sec. 7.3), gain-scheduled with
-   GK = 1 / (1 + theta / PC_KK) evaluated at the previous pitch command (a tuned turbine may
-   start the schedule at a pitch theta_s > 0, `pitch_schedule_start`: then
-   GK = 1 / (1 + (max(theta, theta_s) - theta_s) / PC_KK), the gains hold below theta_s as
-   ROSCO's gain table holds its first entry; windtwin.control.tuning says why):
+   GK = 1 / (1 + theta / PC_KK) evaluated at the previous pitch command:
    theta = GK (KP e + KI int e dt), the integral clipped so that GK KI int e stays within the
    pitch limits (anti-windup), the command clipped to [PC_MinPit, PC_MaxPit] and its rate to
    +-PC_MaxRat relative to the measured blade pitch (here: the previous command, an ideal
    actuator, unless the caller passes the measured pitch).
+   A tuned turbine may write the schedule about a pitch theta_s > 0 inside region 3
+   (`pitch_schedule_start`; windtwin.control.tuning says why): the same law in the pitch
+   measured from theta_s, x = theta - theta_s, i.e. theta = theta_s + GK (KP e + KI int e dt)
+   with GK = 1 / (1 + x / PC_KK), held at 1 below theta_s (the gains of theta_s hold there, as
+   ROSCO's gain table holds its first entry). theta_s = 0 is DISCON's law unchanged.
 4. Electrical power P_e = eta T omega_g, eta = 94.4 % (sec. 7.1 and ServoDyn GenEff).
 
 Timing (co-simulation): `step(t, h, omega_g)` is one controller call at time t; h is the time
@@ -211,6 +213,10 @@ class BaselineController:
         theta = max(pitch, start) if start > 0.0 else pitch
         return 1.0 / (1.0 + (theta - start) / self.params.pitch_kk)
 
+    def _pitch_above_start(self, pitch: float) -> float:
+        """x = theta - theta_s, the pitch the PI output and its integral carry."""
+        return pitch - self.params.pitch_schedule_start
+
     def electrical_power(self, generator_torque: float, generator_speed: float) -> float:
         """P_e = eta T_g omega_g (W)."""
         return self.params.generator_efficiency * float(generator_torque) * float(generator_speed)
@@ -232,7 +238,8 @@ class BaselineController:
         self.pitch = float(pitch)
         self.torque = float(torque)
         self.pitch_rate = 0.0
-        self.speed_error_integral = self.pitch / (self.gain_schedule(self.pitch) * p.pitch_ki)
+        self.speed_error_integral = (self._pitch_above_start(self.pitch)
+                                     / (self.gain_schedule(self.pitch) * p.pitch_ki))
         self.time = float(t)
         self.initialized = True
 
@@ -266,9 +273,11 @@ class BaselineController:
         gk = self.gain_schedule(self.pitch)
         error = w - p.reference_speed
         integral = self.speed_error_integral + error * h
-        lower, upper = p.min_pitch / (gk * p.pitch_ki), p.max_pitch / (gk * p.pitch_ki)
+        lower = self._pitch_above_start(p.min_pitch) / (gk * p.pitch_ki)
+        upper = self._pitch_above_start(p.max_pitch) / (gk * p.pitch_ki)
         self.speed_error_integral = min(max(integral, lower), upper)
-        command = gk * p.pitch_kp * error + gk * p.pitch_ki * self.speed_error_integral
+        command = (p.pitch_schedule_start
+                   + gk * p.pitch_kp * error + gk * p.pitch_ki * self.speed_error_integral)
         command = min(max(command, p.min_pitch), p.max_pitch)
         pitch_rate = max(-p.max_pitch_rate, min(p.max_pitch_rate, (command - blade_pitch) / h))
         new_pitch = min(max(blade_pitch + pitch_rate * h, p.min_pitch), p.max_pitch)

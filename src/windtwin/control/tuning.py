@@ -33,22 +33,24 @@ Source: Jonkman et al. 2009, NREL/TP-500-38060, chapter 7.
   theta_s = 0: dP/dtheta(0) = -25.52e6 W/rad, theta_K = 6.302336 deg). Below theta_s the
   controller holds the gains of theta_s (`BaselineParams.pitch_schedule_start`).
 
-  Why the schedule starts inside region 3 and not at 0 deg: the 5-MW reaches its rated rotor
-  speed at 11.4 m/s with a tip-speed ratio of 7.0 below its optimum 7.55 (its region 2.5), so at
-  rated wind and 0 deg it is off the Cp peak and pitching already sheds power: the line through
-  region 3 meets theta = 0 at -25.5 MW/rad. The IEA-15-240-RWT reaches rated speed and rated
-  power together, at lambda = 0.79168 * 120 / 10.59 = 8.97 against its optimum 9.0 (Gaertner et
-  al. 2020, NREL/TP-5000-75698, Table 1), so at rated wind and 0 deg it sits on the top of
-  Cp(theta), where dCp/dtheta = 0: dP/dtheta at 0 deg is +3.5 MW/rad by the BEM (+1.1 MW/rad
-  on ROSCO's own Cp surface, Cp_Ct_Cq.IEA15MW.txt), and the line through region 3 crosses zero
-  at about 0.3 deg. The gains K ~ 1/(-dP/dtheta) of a fixed closed-loop design then grow
-  without bound towards 0 deg, and a schedule written about theta = 0 has no valid constants
-  (a negative intercept is needed). Written about a pitch inside region 3 it is exact on
-  region 3, and holding the gains below it is what ROSCO does too (its gain table is computed
-  at region-3 operating points only and holds its end values; Abbas et al. 2022, "A reference
-  open-source controller for fixed and floating offshore wind turbines", Wind Energ. Sci. 7,
-  53-73): the pitch loop is weak just above rated, where the rotor itself sheds little power
-  per degree, instead of unbounded.
+  Why the schedule starts inside region 3 and not at 0 deg: at rated wind and minimum pitch a
+  variable-speed rotor runs near the top of Cp(theta), where dCp/dtheta = 0, and dP/dtheta
+  grows about linearly with pitch from there, so the straight line through region 3 passes
+  close to the origin. Its value at 0 deg is a small difference of large numbers whose sign
+  depends on the rotor model: fitted over 4..20 deg, ROSCO's CCBlade tables give -1.1 MW/rad
+  (5-MW, theta_K = 0.25 deg) and -4.6 MW/rad (IEA-15, 0.35 deg), windtwin's BEM +4.75 MW/rad
+  for the IEA-15, which has no valid schedule about 0 deg at all (the 5-MW's published
+  -25.5 MW/rad, theta_K = 6.3 deg, came from FAST linearizations). The IEA-15 sits on the
+  peak itself: it reaches rated speed and rated power together, at lambda = 0.79168 * 120 /
+  10.59 = 8.97 against its optimum 9.0 (Gaertner et al. 2020, NREL/TP-5000-75698, Table 1),
+  and its dP/dtheta at 0 deg is positive (+1.1 MW/rad on ROSCO's Cp_Ct_Cq.IEA15MW.txt, +3.5
+  by the BEM). The gains K ~ 1/(-dP/dtheta) of a fixed closed-loop design written about 0 deg
+  are then more than ten times those at 4 deg, or negative. Written about the first fitted
+  pitch the schedule is what the region-3 data say, and holding the gains below it is what
+  ROSCO does too (its gain table is computed at region-3 operating points only and holds its
+  end values; Abbas et al. 2022, "A reference open-source controller for fixed and floating
+  offshore wind turbines", Wind Energ. Sci. 7, 53-73): the pitch loop is weak just above
+  rated, where the rotor itself sheds little power per degree, instead of unbounded.
 
 The rotor model is duck-typed so this module does not depend on windtwin.aero:
 `cp_max`, `tsr_opt` (lambda*), `power_sensitivity(pitch) -> dP/dtheta` (W/rad, at rated rotor

@@ -70,8 +70,8 @@ def check_supported(fst: FastFile) -> None:
         index = fst.find(label, start=0)
         raise InputError(label, value, f"{expected}; {ONLY}", where=fst.where(index))
 
-    mhk = fst.string("MHK", start=0) if fst.has("MHK") else "0"
-    if mhk != "0":
+    mhk = _switch(fst, "MHK", 0)
+    if mhk != 0:
         refuse("MHK", mhk, "0 (not an MHK turbine): this deck is a marine hydrokinetic turbine")
     if _switch(fst, "NRotors", 1) != 1:
         refuse("NRotors", _switch(fst, "NRotors", 1), "1 rotor")
