@@ -28,7 +28,7 @@ import struct
 from typing import Any, Callable
 
 from windtwin.bag.msgdefs import PRIMITIVES, FieldDef, get_msgdef, normalize_type_name
-from windtwin.errors import InputError
+from windtwin.errors import InputError, shown
 
 ENCAPSULATION_HEADER = b"\x00\x01\x00\x00"
 
@@ -412,7 +412,7 @@ def encode(type_name: str, msg: dict) -> bytes:
     except InputError:
         raise
     except (struct.error, TypeError, AttributeError, ValueError, OverflowError) as exc:
-        raise InputError("message", _short(msg), f"a {codec.type_name} as a dict ({exc})") from None
+        raise InputError("message", shown(msg, 80), f"a {codec.type_name} as a dict ({exc})") from None
     return bytes(buf)
 
 
@@ -428,11 +428,6 @@ def decode(type_name: str, data: bytes | bytearray | memoryview) -> dict:
         raise InputError("CDR payload", f"{len(data)} bytes",
                          f"a complete {codec.type_name} ({type(exc).__name__})") from None
     return msg
-
-
-def _short(value: object) -> str:
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def joint_state(stamp_ns: int, frame_id: str, names, position=(), velocity=(), effort=()) -> bytes:

@@ -35,11 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
-from windtwin.errors import InputError
+from windtwin.errors import InputError, shown
 from windtwin.turbine.model import (
     Airfoil, BladeAero, BladeStructure, Drivetrain, Operation, Polar, Tower, Turbine,
 )
-from windtwin.yamlio import load_yaml, short
+from windtwin.yamlio import load_yaml
 
 _REQUIRED = object()
 
@@ -48,7 +48,7 @@ def _shown(value):
     """A value for a message: a number or short text as it is, anything else shortened."""
     if value is None or isinstance(value, (bool, int, float)) or (isinstance(value, str) and len(value) <= 60):
         return value
-    return short(value, 60)
+    return shown(value, 60)
 
 
 def _get(data, dotted: str, where: str, default=_REQUIRED, prefix: str = ""):
