@@ -59,7 +59,7 @@ def test_iea22_steady(iea22_file, wind, region, capsys):
     row = json.loads(capsys.readouterr().out)
     assert row["converged"] and row["region"] == region
     if region == "above rated":
-        assert row["power_kw"] == pytest.approx(22e3, rel=1e-6) and row["pitch_deg"] > 2.0
+        assert row["electrical_power_kw"] == pytest.approx(22e3, rel=1e-6) and row["pitch_deg"] > 2.0
     else:
         assert 0.4 < row["cp"] < 16 / 27 and row["pitch_deg"] == 0.0
 

@@ -132,7 +132,7 @@ def test_steady_on_every_imported_deck(fst, tmp_path):
     plant = build_plant(load_config({"turbine": str(path)}))
     row = steady_row(plant, 8.0, trim_plant(plant, 8.0))
     assert row["converged"] and row["region"] == "below rated"
-    assert 0.0 < row["power_kw"] * 1e3 < turbine.operation.rated_power
+    assert 0.0 < row["electrical_power_kw"] * 1e3 < turbine.operation.rated_power
     rpm = 30.0 / math.pi
     assert turbine.operation.min_rotor_speed * rpm * 0.999 <= row["rotor_speed_rpm"]
     assert row["rotor_speed_rpm"] <= turbine.operation.rated_rotor_speed * rpm * 1.001
