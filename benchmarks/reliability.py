@@ -138,6 +138,8 @@ def signal_row(sig: signal.Signals, target: str, when: str, folder: Path) -> Row
     before = {n for n in os.listdir(tempfile.gettempdir()) if n.startswith("windtwin")}
     bag = folder / f"{sig.name}_{target}_{when}.mcap"
     proc, nodes = spawn_up(bag, duration="3" if when != "mid-run" else "10")
+    # named while it runs: in the final drain the node has exited and its command line is gone
+    pid = proc.pid if target == "bring-up" else node_pid(nodes, "rotor")
     if when == "start-up":
         time.sleep(0.2)
     elif when == "mid-run":
@@ -147,12 +149,16 @@ def signal_row(sig: signal.Signals, target: str, when: str, folder: Path) -> Row
         deadline = time.monotonic() + 90
         while any(alive(p) for p in nodes) and time.monotonic() < deadline:
             time.sleep(0.002)
-    pid = proc.pid if target == "bring-up" else node_pid(nodes, "rotor")
     if proc.poll() is not None:
         return Row("signal", f"{sig.name} to the {target} ({when})", _status(proc), "run ended before the signal",
                    None)
     t0 = time.monotonic()
-    os.kill(pid, sig)
+    try:
+        os.kill(pid, sig)
+    except ProcessLookupError:  # the node had taken its last step and exited
+        _finish(proc, nodes)
+        return Row("signal", f"{sig.name} to the {target} ({when})", _status(proc),
+                   "node had exited before the signal", None, _bag_state(bag))
     if sig == signal.SIGSTOP:
         _wait_report(proc, t0, 6.0)
         os.kill(pid, signal.SIGCONT)
