@@ -52,6 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from windtwin.aero import compiled
 from windtwin.aero.rotor import RotorStations
 from windtwin.errors import InputError
 
@@ -263,6 +264,42 @@ class StationKernel:
         self._sig4x = self.sig4 if self.tangential_induction else np.zeros_like(self.sig4)
         self._vx_gain = np.cos(rotor.tilt) * np.cos(rotor.cone)
         self._vy_r = np.cos(rotor.cone) * rt
+        self.kernel = compiled.kernel_choice()
+        self._compiled = self._compiled_residual() if self.kernel == "numba" else None
+
+    def _compiled_residual(self):
+        """The compiled residual bound to this rotor's polar tables (`aero.compiled`), or None
+        when the polars have no bucket table (their binary-search lookup stays in numpy)."""
+        p = self.polars
+        if p._bucket_segment is None:
+            return None
+        n_loss = int(self.tip_loss) + int(self.hub_loss)
+        tables = (float(p._ext_grid[0]), float(p._inv_h), p._bucket_segment, p._bucket_next, p._ext_start)
+        flags = (self.tip_loss, self.hub_loss, (2.0 / np.pi) ** n_loss, MOMENTUM_LIMIT)
+        residual_2d = compiled.load()
+        no_segment = np.zeros((1, 1), dtype=np.intp)
+        as_2d = compiled.as_2d
+
+        def residual(phi, args: StationArgs, segment):
+            """R and KernelTerms as the numpy path, or None where it must do them itself."""
+            if phi.ndim > 2 or phi.ndim == 0:
+                return None
+            use_segment = segment is not None
+            seg2 = as_2d(segment) if use_segment else no_segment
+            try:
+                out = residual_2d(as_2d(phi), *(as_2d(a) for a in args), seg2, use_segment, *tables,
+                                  p._seg_cl, p._seg_dcl, p._seg_cd, p._seg_dcd, *flags)
+            except ValueError:          # arguments that do not broadcast to phi's shape
+                return None
+            shape = phi.shape
+            R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg, any_big = out
+            if len(shape) == 1:
+                R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg = (
+                    x[0] for x in (R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg))
+            return R, KernelTerms(s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl if any_big else None,
+                                  segment if use_segment else seg)
+
+        return residual
 
     # ------------------------------------------------------------------ 1. inputs
     def operating_point(self, wind, omega, pitch, v_struct=0.0, rho=None, azimuth=0.0) -> OperatingPoint:
@@ -377,7 +414,12 @@ class StationKernel:
             k = sigma' cn / (4 F sin phi |sin phi|),   k' cos phi = +-sigma' ct / (4 F sin phi),
             1 / (1 - a) = 1 + k (k <= 2/3) or Buhl's relation,
             R = Vy sin phi / (1 - a) - Vx (cos phi - k' cos phi).
-        `segment` pins each station's polar to one linear piece (StationPolars.segment_lookup)."""
+        `segment` pins each station's polar to one linear piece (StationPolars.segment_lookup).
+        With the compiled kernel (`aero.compiled`) the same equations run in one loop."""
+        if self._compiled is not None:
+            out = self._compiled(phi, args, segment)
+            if out is not None:
+                return out
         s = np.sin(phi)
         c = np.cos(phi)
         cl, cd, seg = self.polars.segment_lookup(args.offset, phi - args.theta, segment)
