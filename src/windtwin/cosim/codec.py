@@ -71,6 +71,7 @@ class TopicLayout:
         self.value_offsets = self._find_offsets(probe_bytes)
         # static pieces between the stamp and the value runs (for a byte-exact join)
         self._static_check = self._static_regions()
+        self._matched = None
 
     # -- building the template ------------------------------------------------------------------
     def _joint_message(self, value) -> dict:
@@ -128,11 +129,30 @@ class TopicLayout:
 
     # -- use --------------------------------------------------------------------------------------
     def matches(self, payload: bytes) -> bool:
-        """The payload has this template's layout (same length and static bytes)."""
+        """The payload has this template's layout (same length and static bytes). The last
+        payload that matched is remembered, so the several inputs read from one message
+        compare it once."""
+        if payload is self._matched:
+            return True
         if len(payload) != len(self.template):
             return False
         t = self.template
-        return all(payload[a:b] == t[a:b] for a, b in self._static_check)
+        if all(payload[a:b] == t[a:b] for a, b in self._static_check):
+            if type(payload) is bytes:      # immutable: the same object keeps matching
+                self._matched = payload
+            return True
+        return False
+
+
+class _Encoder:
+    """One node's pre-built payload: the template's bytes (a buffer reused at every encode),
+    the values in slot order and their bytes, the port pieces and the byte runs."""
+
+    def __init__(self, template: bytes, pieces: list, total: int, runs: list):
+        self.buffer = bytearray(template)
+        self.values = np.zeros(total, dtype=_F8)
+        self.raw = memoryview(self.values).cast("B")
+        self.pieces, self.runs = pieces, runs
 
 
 class TopicCodec:
@@ -156,7 +176,7 @@ class TopicCodec:
     def _encoder(self, node: str):
         topic = self.wiring.topic_of(node)
         layout = self.layouts[topic.name]
-        pieces = []  # (port, size of the port, field-block position, entries count)
+        pieces = []  # (port, first value slot, entries count)
         if topic.type == JOINT_STATE:
             n = len(layout.names)
             total = len(layout.fields) * n
@@ -173,27 +193,37 @@ class TopicCodec:
                 if axis in topic.axes:
                     pieces.append((topic.axes[axis], i, 1))
         offsets = layout.value_offsets
-        # contiguous runs of value slots, to write with one slice each
+        # contiguous runs of value slots, to write with one slice each: (byte offset, first
+        # byte, end byte) of the run in the values' bytes
         runs = []
         begin = 0
         for k in range(1, total + 1):
             if k == total or offsets[k] != offsets[k - 1] + 8:
-                runs.append((int(offsets[begin]), begin, k))
+                runs.append((int(offsets[begin]), 8 * begin, 8 * k))
                 begin = k
-        return layout, pieces, total, runs
+        return _Encoder(layout.template, [(port, at, at + count) for port, at, count in pieces], total, runs)
+
+    def encoded_ports(self, node: str) -> set[str]:
+        """The output ports of `node` its topic carries."""
+        return {port for port, _, _ in self._encoders[node].pieces}
 
     def encode(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> bytes:
-        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns."""
-        layout, pieces, total, runs = self._encoders[node]
-        values = np.zeros(total, dtype=_F8)
-        for port, at, count in pieces:
-            values[at:at + count] = np.asarray(outputs[port], dtype=float).ravel()
-        buf = bytearray(layout.template)
+        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns. The values are
+        written into the node's template buffer, kept from call to call (`last_values`)."""
+        enc = self._encoders[node]
+        values = enc.values
+        for port, lo, hi in enc.pieces:
+            value = outputs[port]
+            values[lo:hi] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
+        buf, raw = enc.buffer, enc.raw
         _STAMP.pack_into(buf, STAMP_OFFSET, *split_stamp(stamp_ns))
-        raw = values.tobytes()
-        for offset, lo, hi in runs:
-            buf[offset:offset + 8 * (hi - lo)] = raw[8 * lo:8 * hi]
+        for offset, lo, hi in enc.runs:
+            buf[offset:offset + hi - lo] = raw[lo:hi]
         return bytes(buf)
+
+    def last_values(self, node: str) -> np.ndarray:
+        """The float64 values of the last payload `encode` made for `node` (a view, slot order)."""
+        return self._encoders[node].values
 
     def message(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> dict:
         """The same message as a dict (for tools and tests)."""

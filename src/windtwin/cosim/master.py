@@ -77,14 +77,19 @@ class Master:
         RunResult. Several generators stepped in turn run several turbines together (`run_farm`)."""
         order = self.wiring.node_names
         units = self.twin.units
+        codec = self.codec
         topics = {n: self.wiring.topic_of(n).name for n in order}
-        reads = {n: self.wiring.waits(n) for n in order}
-        audits = {b.name: BondAudit(b, self.h) for b in self.wiring.bonds}
+        encode = [(n, topics[n], codec.last_values(n)) for n in order]
+        unencoded = [(n, p.name) for n in order for p in units[n].output_ports
+                     if p.name not in codec.encoded_ports(n)]
+        bonds = [(BondAudit(b, self.h), b.effort, b.flow) for b in self.wiring.bonds]
+        audits = {audit.bond.name: audit for audit, _, _ in bonds}
         if writer is not None:
             for n in order:
                 writer.add_topic(self.topic(topics[n]), self.wiring.topic_of(n).type)
             if record_clock:
                 writer.add_topic(CLOCK_TOPIC, CLOCK)
+        bag_topics = [(self.topic(topics[n]), topics[n]) for n in order]
         history: dict[str, dict[str, list]] = {n: {} for n in order}
         share = {n: 0.0 for n in order}
         times: list[float] = []
@@ -92,18 +97,19 @@ class Master:
         stopped = None
         wall0 = time.perf_counter()
         step_ns = self.twin.step_ns
+        clock = time.perf_counter
         for k in range(n_steps + 1):
             stamp = k * step_ns
             outputs = {n: units[n].outputs() for n in order}
-            bad = _first_nonfinite(outputs)
-            if bad is not None:
+            payloads = {topic: codec.encode(n, outputs[n], stamp) for n, topic, _ in encode}
+            if not _all_finite(encode, unencoded, outputs):
+                bad = _first_nonfinite(outputs)
                 stopped = SimulationError(bad[0], bad[1], stamp, "output is not finite")
                 break
-            payloads = {topics[n]: self.codec.encode(n, outputs[n], stamp) for n in order}
             if writer is not None:
                 try:
-                    for n in order:
-                        writer.write(self.topic(topics[n]), payloads[topics[n]], stamp)
+                    for bag_topic, topic in bag_topics:
+                        writer.write(bag_topic, payloads[topic], stamp)
                     if record_clock:
                         writer.write(CLOCK_TOPIC, clock_payload(stamp), stamp)
                 except RecordingError as exc:
@@ -115,10 +121,10 @@ class Master:
                 for n in order:
                     for port, value in outputs[n].items():
                         history[n].setdefault(port, []).append(np.asarray(value, dtype=float).ravel())
-            for bond in self.wiring.bonds:
-                e = outputs[bond.effort[0]][bond.effort[1]]
-                f = outputs[bond.flow[0]][bond.flow[1]]
-                audits[bond.name].update(e, np.broadcast_to(f, np.shape(e)))
+            for audit, (e_node, e_port), (f_node, f_port) in bonds:
+                e = outputs[e_node][e_port]
+                f = outputs[f_node][f_port]
+                audit.update(e, f if np.shape(f) == np.shape(e) else np.broadcast_to(f, np.shape(e)))
             if on_step is not None:
                 try:
                     on_step(k, audits)
@@ -130,10 +136,9 @@ class Master:
                 break
             try:
                 for n in order:
-                    t0 = time.perf_counter()
-                    u = self.codec.inputs(n, {t: payloads[t] for t in reads[n]})
-                    units[n].do_step(stamp, step_ns, u)
-                    share[n] += time.perf_counter() - t0
+                    t0 = clock()
+                    units[n].do_step(stamp, step_ns, codec.inputs(n, payloads))
+                    share[n] += clock() - t0
             except SimulationError as exc:
                 stopped = exc
                 break
@@ -159,6 +164,15 @@ def run_farm(masters: list[Master], n_steps: int, writer=None, on_step=None,
                 results[i] = done.value
                 live.remove(i)
     return results
+
+
+def _all_finite(encode, unencoded, outputs) -> bool:
+    """Every output is finite: the values of the payloads just encoded, and the few output
+    ports no topic carries."""
+    for _, _, values in encode:
+        if not np.isfinite(values).all():
+            return False
+    return all(np.isfinite(outputs[n][p]).all() for n, p in unencoded)
 
 
 def _first_nonfinite(outputs: dict[str, dict[str, np.ndarray]]):

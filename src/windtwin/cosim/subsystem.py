@@ -130,13 +130,14 @@ class Subsystem(ABC):
         """Raise SimulationError naming the port when an input is missing or not finite."""
         from windtwin.errors import SimulationError
 
+        ports = self.input_ports
         try:
-            values = [np.asarray(u[port.name], dtype=float).ravel() for port in self.input_ports]
+            values = [u[port.name] for port in ports]
         except KeyError as exc:
             raise SimulationError(self.name, str(exc.args[0]), t_ns, "input missing") from None
-        sizes_ok = all(v.size == port.size for v, port in zip(values, self.input_ports))
-        if sizes_ok and (not values or np.isfinite(np.concatenate(values)).all()):
+        if _all_sized_and_finite(values, ports):
             return
+        values = [np.asarray(v, dtype=float).ravel() for v in values]
         for value, port in zip(values, self.input_ports):
             if value.size != port.size:
                 raise SimulationError(
@@ -147,3 +148,15 @@ class Subsystem(ABC):
                 raise SimulationError(
                     self.name, port.name, t_ns, f"entry {bad} is {value.flat[bad]} (not finite)"
                 )
+
+
+def _all_sized_and_finite(values: list, ports) -> bool:
+    """The fast path of `Subsystem.check_inputs`: every value a float numpy array of its
+    port's size, all finite (one isfinite over them all)."""
+    for value, port in zip(values, ports):
+        if type(value) is not np.ndarray or value.size != port.size or value.dtype.kind != "f":
+            return False
+    if not values:
+        return True
+    flat = values[0] if len(values) == 1 else np.concatenate([v.ravel() for v in values])
+    return bool(np.isfinite(flat).all())
