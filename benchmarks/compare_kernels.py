@@ -1,6 +1,8 @@
 """How far the compiled BEM residual moves an offline run: every output channel of the cases of
 tests/test_regression_digests.py run with WINDTWIN_KERNEL=numpy and =numba, and per case the
-largest difference relative to the channel's range (max |numba - numpy| / max |numpy|), and
+largest difference relative to the channel's size (max |numba - numpy| / max |numpy|, with
+both figures: a channel that stays near zero, as the blade velocities of a trimmed steady
+run, shows a large ratio of two round-off-sized numbers), and
 whether the twin's payload digest is the same.
 
 The two kernels evaluate the same expressions in the same order; they differ where libm's
@@ -42,18 +44,18 @@ def main() -> None:
         for case in args.cases.split(","):
             ref, ref_digest = run(case, "numpy", Path(tmp))
             fast, fast_digest = run(case, "numba", Path(tmp))
-            worst, where = 0.0, ""
+            worst, where, absolute, size = 0.0, "", 0.0, 0.0
             for node, ports in ref.items():
                 for port, series in ports.items():
                     scale = np.max(np.abs(series))
                     if scale == 0.0:
                         continue
-                    d = float(np.max(np.abs(fast[node][port] - series)) / scale)
-                    if d > worst:
-                        worst, where = d, f"{node}.{port}"
+                    diff = float(np.max(np.abs(fast[node][port] - series)))
+                    if diff / scale > worst:
+                        worst, where, absolute, size = diff / scale, f"{node}.{port}", diff, scale
             main_digest = DIGESTS[case]["twin"]
             print(f"{case:20s} {str(ref_digest == main_digest):>12s} {str(fast_digest == main_digest):>12s} "
-                  f"{worst:13.2e}  {where}")
+                  f"{worst:13.2e}  {where} (max |diff| {absolute:.2e} of max |value| {size:.2e})")
 
 
 if __name__ == "__main__":

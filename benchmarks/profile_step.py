@@ -96,7 +96,7 @@ def profile(kernel: str, steps: int) -> dict[str, float]:
     us["aero rest (unit, warm solver outside the loop)"] = us["unit aero"] - aero_stages
     del us["unit aero"]
     timed = sum(us.values())
-    us["step (CPU)"] = 1e6 * cpu / n
+    us["step (CPU)"] = 1e6 * (cpu - per_call * sum(timers.calls.values())) / n   # the timers' own cost off
     us["master bookkeeping"] = us["step (CPU)"] - timed
     return us
 

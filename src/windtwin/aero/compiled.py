@@ -64,26 +64,16 @@ def _residual_2d(phi, vx, vy, theta, sig4, sig4x, offset, ntip, nhub, segment, u
                  ext0, inv_h, bucket_segment, bucket_next, ext_start, seg_cl, seg_dcl, seg_cd, seg_dcd,
                  tip_loss, hub_loss, loss_scale, momentum_limit):
     """R and the kernel terms on a (rows, cols) grid; every argument is 2-D with each of its
-    dimensions either the grid's or 1 (broadcast). Returns R, s, c, cl, cd, cn, ct, F, k,
-    k' cos phi, 1 / (1 - a), Buhl's a, the segment index and whether any k > momentum_limit."""
+    dimensions either the grid's or 1 (broadcast). Returns the terms R, s, c, cl, cd, cn, ct,
+    F, k, k' cos phi, 1 / (1 - a), Buhl's a stacked (12, rows, cols) (one array to hand back
+    to Python, not twelve), the segment index and whether any k > momentum_limit."""
     rows, cols = phi.shape
     shapes = (vx.shape, vy.shape, theta.shape, sig4.shape, sig4x.shape, offset.shape, ntip.shape,
               nhub.shape, segment.shape)
     for shape in shapes:
         if (shape[0] != 1 and shape[0] != rows) or (shape[1] != 1 and shape[1] != cols):
             raise ValueError("an argument does not broadcast to phi's shape")
-    R = np.empty((rows, cols))
-    s_ = np.empty((rows, cols))
-    c_ = np.empty((rows, cols))
-    cl_ = np.empty((rows, cols))
-    cd_ = np.empty((rows, cols))
-    cn_ = np.empty((rows, cols))
-    ct_ = np.empty((rows, cols))
-    F_ = np.empty((rows, cols))
-    k_ = np.empty((rows, cols))
-    kp_ = np.empty((rows, cols))
-    inv_ = np.empty((rows, cols))
-    ab_ = np.empty((rows, cols))
+    terms = np.empty((12, rows, cols))     # R, s, c, cl, cd, cn, ct, F, k, kp, 1/(1-a), a_buhl
     seg_ = np.empty((rows, cols), dtype=np.intp)
     any_big = False
     for i in range(rows):
@@ -143,11 +133,12 @@ def _residual_2d(phi, vx, vy, theta, sig4, sig4x, offset, ntip, nhub, segment, u
                 inv1ma = 1.0 + k
             vyv = vy[i if vy.shape[0] > 1 else 0, j if vy.shape[1] > 1 else 0]
             vxv = vx[i if vx.shape[0] > 1 else 0, j if vx.shape[1] > 1 else 0]
-            R[i, j] = vyv * s * inv1ma - vxv * (c - kp)
-            s_[i, j], c_[i, j], cl_[i, j], cd_[i, j] = s, c, cl, cd
-            cn_[i, j], ct_[i, j], F_[i, j], k_[i, j] = cn, ct, F, k
-            kp_[i, j], inv_[i, j], ab_[i, j], seg_[i, j] = kp, inv1ma, a_buhl, jj
-    return R, s_, c_, cl_, cd_, cn_, ct_, F_, k_, kp_, inv_, ab_, seg_, any_big
+            terms[0, i, j] = vyv * s * inv1ma - vxv * (c - kp)
+            terms[1, i, j], terms[2, i, j], terms[3, i, j], terms[4, i, j] = s, c, cl, cd
+            terms[5, i, j], terms[6, i, j], terms[7, i, j], terms[8, i, j] = cn, ct, F, k
+            terms[9, i, j], terms[10, i, j], terms[11, i, j] = kp, inv1ma, a_buhl
+            seg_[i, j] = jj
+    return terms, seg_, any_big
 
 
 def as_2d(x: np.ndarray) -> np.ndarray:

@@ -287,15 +287,13 @@ class StationKernel:
             use_segment = segment is not None
             seg2 = as_2d(segment) if use_segment else no_segment
             try:
-                out = residual_2d(as_2d(phi), *(as_2d(a) for a in args), seg2, use_segment, *tables,
-                                  p._seg_cl, p._seg_dcl, p._seg_cd, p._seg_dcd, *flags)
+                terms, seg, any_big = residual_2d(as_2d(phi), *map(as_2d, args), seg2, use_segment, *tables,
+                                                  p._seg_cl, p._seg_dcl, p._seg_cd, p._seg_dcd, *flags)
             except ValueError:          # arguments that do not broadcast to phi's shape
                 return None
-            shape = phi.shape
-            R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg, any_big = out
-            if len(shape) == 1:
-                R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg = (
-                    x[0] for x in (R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl, seg))
+            if phi.ndim == 1:
+                terms, seg = terms[:, 0], seg[0]
+            R, s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl = terms
             return R, KernelTerms(s, c, cl, cd, cn, ct, F, k, kp, inv1ma, a_buhl if any_big else None,
                                   segment if use_segment else seg)
 
