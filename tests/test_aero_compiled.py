@@ -50,6 +50,13 @@ def test_the_switch_picks_the_path(kernels):
     assert fast.kernel == "numba" and fast._compiled is not None
 
 
+def test_unset_means_the_numpy_reference(monkeypatch):
+    monkeypatch.delenv("WINDTWIN_KERNEL", raising=False)
+    assert compiled.kernel_choice() == "numpy"
+    monkeypatch.setenv("WINDTWIN_KERNEL", " NumBa ")
+    assert compiled.kernel_choice() == "numba"
+
+
 def test_a_bad_kernel_name_is_one_input_error(monkeypatch):
     monkeypatch.setenv("WINDTWIN_KERNEL", "fortran")
     with pytest.raises(InputError, match="WINDTWIN_KERNEL"):

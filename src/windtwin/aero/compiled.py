@@ -9,8 +9,10 @@ station by station, operation for operation in the numpy path's order, so the tw
 where libm's sin, cos, exp and acos round differently from numpy's SIMD ones (one unit in
 the last place, docs/performance.md gives the effect on a run).
 
-Which path runs: `WINDTWIN_KERNEL=numba` (the default when numba is installed) or `numpy`
-(the reference). The compiled code is cached on disk (`cache=True`) under
+Which path runs: `WINDTWIN_KERNEL=numpy` (the default and the reference: its runs are
+byte-identical to main's digests) or `numba`. numba is not the default because its start-up
+(import and cache load, about 1 s of CPU per process) eats what it saves in a 60 s run
+(docs/performance.md). The compiled code is cached on disk (`cache=True`) under
 `NUMBA_CACHE_DIR`, by default ~/.cache/windtwin/numba, so one compilation serves every later
 process: the ROS twin's nodes load it instead of compiling it each.
 """
@@ -30,17 +32,13 @@ CACHE_DIR = Path.home() / ".cache" / "windtwin" / "numba"
 
 
 def kernel_choice() -> str:
-    """The kernel WINDTWIN_KERNEL names ("numba" or "numpy"); unset: numba if installed."""
-    value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower()
-    if value and value not in KERNELS:
-        raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset)")
-    if value == "numpy":
-        return "numpy"
-    if load() is None:
-        if value == "numba":
-            raise InputError("WINDTWIN_KERNEL", value, "numba installed (pip install numba), or numpy")
-        return "numpy"
-    return "numba"
+    """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numpy."""
+    value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower() or "numpy"
+    if value not in KERNELS:
+        raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset: numpy)")
+    if value == "numba" and load() is None:
+        raise InputError("WINDTWIN_KERNEL", value, "numba installed (pip install numba==0.68.1), or numpy")
+    return value
 
 
 _compiled = None
@@ -56,6 +54,8 @@ def load():
         except ImportError:
             _compiled = False
             return None
+        if not numba.config.CACHE_DIR:      # numba imported before us, without NUMBA_CACHE_DIR
+            numba.config.CACHE_DIR = str(CACHE_DIR)
         _compiled = numba.njit(cache=True, error_model="numpy", nogil=True)(_residual_2d)
     return _compiled or None
 
