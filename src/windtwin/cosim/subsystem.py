@@ -34,6 +34,8 @@ from typing import Literal, Mapping
 
 import numpy as np
 
+from windtwin.errors import SimulationError
+
 PortKind = Literal["effort", "flow", "signal"]
 PORT_KINDS = ("effort", "flow", "signal")
 
@@ -128,8 +130,6 @@ class Subsystem(ABC):
 
     def check_inputs(self, t_ns: int, u: Values) -> None:
         """Raise SimulationError naming the port when an input is missing or not finite."""
-        from windtwin.errors import SimulationError
-
         ports = self.input_ports
         try:
             values = [u[port.name] for port in ports]
@@ -158,5 +158,5 @@ def _all_sized_and_finite(values: list, ports) -> bool:
             return False
     if not values:
         return True
-    flat = values[0] if len(values) == 1 else np.concatenate([v.ravel() for v in values])
+    flat = values[0] if len(values) == 1 else np.concatenate(values, axis=None)
     return bool(np.isfinite(flat).all())
