@@ -16,6 +16,7 @@ RUNS = [
     ("bench_aero.py", []),
     ("bench_bag.py", []),
     ("bench_twin.py", ["--duration", "20"]),
+    ("bench_kernel.py", []),
     ("profile_step.py", ["--steps", "1000", "--rounds", "2"]),
     ("bench_simulate.py", ["--duration", "60", "--repeat", "2"]),
     ("compare_kernels.py", ["--cases", "default_5s,ntm_10min_8s"]),
