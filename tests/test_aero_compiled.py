@@ -46,8 +46,8 @@ def _close(a, b, rtol=1e-13):
 
 def test_the_switch_picks_the_path(kernels):
     reference, fast = kernels
-    assert reference.kernel == "numpy" and reference._compiled is None
-    assert fast.kernel == "numba" and fast._compiled is not None
+    assert reference.implementation == "numpy" and reference._compiled is None
+    assert fast.implementation == "numba" and fast._compiled is not None
 
 
 def test_unset_means_the_numpy_reference(monkeypatch):
@@ -111,6 +111,15 @@ def test_broadcast_columns_and_a_pinned_piece_match(kernels):
         R1, t1 = fast.residual(stencil, args3, segment)
     _close(R0, R1)
     assert t1.seg is segment and R1.shape == stencil.shape
+
+
+def test_a_scalar_phi_takes_the_numpy_path(kernels):
+    reference, fast = kernels
+    args = _args(reference)
+    with np.errstate(all="ignore"):
+        R0, _ = reference.residual(0.3, args)
+        R1, _ = fast.residual(0.3, args)
+    assert np.array_equal(R0, R1)
 
 
 def test_a_warm_sequence_stays_within_round_off(bems):

@@ -264,8 +264,8 @@ class StationKernel:
         self._sig4x = self.sig4 if self.tangential_induction else np.zeros_like(self.sig4)
         self._vx_gain = np.cos(rotor.tilt) * np.cos(rotor.cone)
         self._vy_r = np.cos(rotor.cone) * rt
-        self.kernel = compiled.kernel_choice()
-        self._compiled = self._compiled_residual() if self.kernel == "numba" else None
+        self.implementation = compiled.kernel_choice()     # "numpy" or "numba" (WINDTWIN_KERNEL)
+        self._compiled = self._compiled_residual() if self.implementation == "numba" else None
 
     def _compiled_residual(self):
         """The compiled residual bound to this rotor's polar tables (`aero.compiled`), or None
@@ -282,7 +282,7 @@ class StationKernel:
 
         def residual(phi, args: StationArgs, segment):
             """R and KernelTerms as the numpy path, or None where it must do them itself."""
-            if phi.ndim > 2 or phi.ndim == 0:
+            if type(phi) is not np.ndarray or phi.dtype != np.float64 or not 1 <= phi.ndim <= 2:
                 return None
             use_segment = segment is not None
             seg2 = as_2d(segment) if use_segment else no_segment
