@@ -59,6 +59,7 @@ class Summary:
     bag: str | None = None
     exit_code: int = 0
     problems: list[str] = field(default_factory=list)
+    followups: dict[str, list[str]] = field(default_factory=dict)  # turbine -> reports after its first fault
     residuals: dict[str, float] = field(default_factory=dict)
     statuses: dict[str, dict] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
@@ -99,7 +100,9 @@ class Summary:
         ]
         if self.resets:
             lines.insert(2, f"reset {self.resets} time(s): the steps are those of the last run")
-        lines += [f"problem: {p}" for p in self.problems]
+        later = {line for lines_of in self.followups.values() for line in lines_of}
+        lines += [f"problem: {p}" for p in self.problems if p not in later]
+        lines += [f"  then in {ns}: " + "; ".join(reports) for ns, reports in self.followups.items()]
         lines.append(f"exit status {self.exit_code}")
         return "\n".join(lines)
 
@@ -162,7 +165,15 @@ def _check_numbers(timeout_s: float, domain_id: int | None) -> None:
         bounds.check("domain_id", value, "ROS_DOMAIN_ID")
 
 
-def ros_env(domain_id: int | None) -> dict[str, str]:
+def participants(layout: str, turbines: int, nodes_per_turbine: int) -> int:
+    """DDS processes of a bring-up: a node process per node (processes) and the bring-up's own."""
+    return 1 + (turbines * nodes_per_turbine if layout == "processes" else 0)
+
+
+def ros_env(domain_id: int | None, participants: int = 1) -> dict[str, str]:
+    """The environment of the bring-up's DDS participants: its domain, LOCALHOST discovery unless
+    set otherwise, one numeric thread per process, and for LOCALHOST the loopback profile sized
+    for `participants` DDS processes (`windtwin_ros.dds`)."""
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
@@ -172,7 +183,7 @@ def ros_env(domain_id: int | None) -> dict[str, str]:
         env.setdefault(name, "1")
     from windtwin_ros.dds import restrict_to_loopback
 
-    return restrict_to_loopback(env)
+    return restrict_to_loopback(env, participants)
 
 
 class _Supervisor:
@@ -222,6 +233,11 @@ class _Supervisor:
     def steps_stamp(self) -> int:
         """The last stamp every turbine reached."""
         return min(self.last_stamp.values()) if self.last_stamp else 0
+
+    def steps_stamp_of(self, namespaces: set[str]) -> int:
+        """The last stamp these turbines reached (all of them when none is left)."""
+        stamps = [stamp for ns, stamp in self.last_stamp.items() if ns in namespaces]
+        return min(stamps) if stamps else self.steps_stamp
 
     def _on_step(self, ns: str, payload: bytes) -> None:
         from windtwin.bag.cdr import header_stamp_ns
@@ -362,12 +378,12 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     record, namespaces = bring.record, bring.namespaces
     if start_epoch is None:
         start_epoch = bring.turbines[0].outputs.start_epoch or 0
-    env = ros_env(domain_id)
 
     t_start = time.perf_counter()
     phases = _Phases(t_start, echo)
     turbine_plans = [(cfg.namespace, _plan(cfg, twin_factory)) for cfg in bring.turbines]
     wiring = turbine_plans[0][1].wiring_table()
+    env = ros_env(domain_id, participants(layout, len(turbine_plans), len(wiring.node_names)))
     for role in drive:
         if role not in wiring.node_names:
             raise InputError("--drive", role, f"a node to replace, one of {', '.join(wiring.node_names)}")
@@ -396,6 +412,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     recorder = None
     children: dict[str, subprocess.Popen] = {}
     local_nodes = []
+    faults = _Faults(summary, echo, namespaces, grace_s=max(timeout_s + 1.0, 3.5))
     try:
         if record:
             from windtwin_ros.recorder import Recorder
@@ -440,9 +457,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         local_names = [(node.get_fully_qualified_name(), node) for node in local_nodes]
         roles = tuple(wiring.node_names)
 
-        failed_at = None
         codes: dict[str, int] = {}
-        reported: set[str] = set()
         last_look = 0.0
         while True:
             phases.watch(supervisor, expected_nodes)
@@ -452,8 +467,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     last_look = now
                     others = supervisor.others(namespaces, roles, clock_owner, clock_topic)
                     if others:
-                        _fault(summary, echo, reported, "refused: " + "; ".join(others)
-                               + " (use another --domain-id, namespace or --clock-topic)", EXIT_REFUSED)
+                        faults.report("refused: " + "; ".join(others)
+                                      + " (use another --domain-id, namespace or --clock-topic)", code=EXIT_REFUSED)
                         break
                     waited = now - supervisor.created
                     if not supervisor.subs and waited > DISCOVERY_WAIT_S and (not supervisor.unnamed or waited > 3.0):
@@ -463,7 +478,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     phases.mark("running", f"graph of {len(expected_nodes)} nodes complete, first step done",
                                 at=supervisor.first_clock)
             if stopping:
-                _fault(summary, echo, reported, f"stopped by {stopping[0]}", 130)
+                faults.report(f"stopped by {stopping[0]}", code=130)
                 break
             executor.spin_once(timeout_sec=0.02)
             t_sim = supervisor.steps_stamp / 1e9
@@ -473,45 +488,37 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 if name not in codes and proc.poll() is not None:
                     codes[name] = proc.returncode
                     if proc.returncode != 0:
-                        _fault(summary, echo, reported, f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s")
-                        failed_at = failed_at or time.perf_counter()
+                        faults.report(f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s", _namespace(name))
             for name, node in local_names:
                 if name not in codes and node.future.done():
                     codes[name] = node.exit_code
                     if node.exit_code != 0:
-                        _fault(summary, echo, reported, f"node {name} stopped with status {node.exit_code} "
-                                                        f"at t = {t_sim:.3f} s: {node.problem}")
-                        failed_at = failed_at or time.perf_counter()
+                        faults.report(f"node {name} stopped with status {node.exit_code} "
+                                      f"at t = {t_sim:.3f} s: {node.problem}", _namespace(name))
             for status in supervisor.statuses.values():
-                if status["level"] >= 2 and status["name"] not in reported:
-                    reported.add(status["name"])
-                    _fault(summary, echo, reported, f"{status['name']}: {status['message']}")
-                    failed_at = failed_at or time.perf_counter()
-            if recorder is not None and recorder.failure and "recorder" not in reported:
-                reported.add("recorder")
-                _fault(summary, echo, reported, f"recording stopped: {recorder.failure}", EXIT_RECORDING)
-                failed_at = failed_at or time.perf_counter()
-            if len(codes) == len(children) + len(local_nodes):
-                break
-            # after a fault the neighbours report their side once their stall timeout has passed (an
-            # intruder is named within 3 s); then stop them
-            if failed_at and time.perf_counter() - failed_at > max(timeout_s + 1.0, 3.5):
+                if status["level"] >= 2:
+                    faults.report(f"{status['name']}: {status['message']}", _namespace(status["name"]))
+            if recorder is not None and recorder.failure:
+                faults.report(f"recording stopped: {recorder.failure}", code=EXIT_RECORDING)
+            for ns in faults.due():
+                _isolate(ns, children, local_nodes)
+            if len(codes) == len(children) + len(local_nodes) or faults.over():
                 break
     finally:
         summary.phases = dict(phases.times)
         _stop_children(children)
         _drain(executor, supervisor, recorder)
         if summary.exit_code == 0:
-            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses)
+            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.isolated)
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
             if status["level"] >= 2 and not any(status["message"] in p for p in summary.problems):
-                summary.problems.append(f"{status['name']}: {status['message']}")
+                faults.report(f"{status['name']}: {status['message']}", _namespace(status["name"]), quiet=True)
             for key, value in status["values"].items():
                 if key.startswith("energy_residual_j/"):
                     summary.residuals[f"{status['name'].rsplit('/', 1)[0]}/{key.split('/', 1)[1]}"] = float(value)
-        summary.steps = supervisor.steps_stamp // step_ns
+        summary.steps = supervisor.steps_stamp_of(set(namespaces) - faults.isolated) // step_ns
         summary.resets = supervisor.resets
         if progress is not None:
             progress.close()
@@ -533,10 +540,16 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     return summary
 
 
-def _exit_code(children: dict, local_nodes: list, statuses: dict) -> int:
+def _exit_code(children: dict, local_nodes: list, statuses: dict, isolated: set[str] = frozenset()) -> int:
     """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
-    before rejected input 3 before stalled 4 before a node stopped by a signal 130."""
-    codes = [p.returncode for p in children.values()] + [n.exit_code for n in local_nodes if n.future.done()]
+    before rejected input 3 before stalled 4 before a node stopped by a signal 130. The nodes
+    the bring-up stopped itself to isolate a faulty turbine do not count (its fault does)."""
+    def own_stop(name, code):
+        return _namespace(name) in isolated and code in (130, -signal.SIGTERM)
+
+    codes = [p.returncode for name, p in children.items() if not own_stop(name, p.returncode)]
+    codes += [n.exit_code for n in local_nodes
+              if n.future.done() and not own_stop(n.get_fully_qualified_name(), n.exit_code)]
     if any(s["message"].startswith("tampered") for s in statuses.values()):
         codes.append(5)
     bad = [c for c in codes if c not in (0, None)]
@@ -561,6 +574,70 @@ def _environment(env: dict, names: tuple[str, ...]):
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+
+
+def _namespace(name: str) -> str:
+    """The turbine (namespace) of a node's full name: /wt3/aero -> /wt3."""
+    return name.rsplit("/", 1)[0] or "/"
+
+
+class _Faults:
+    """The faults of a run, one line per turbine as they are seen.
+
+    A turbine's first fault is printed at once (`fault: ...`); what its other nodes report after
+    it (the input they miss since) is kept for the summary, not printed. `grace_s` after its
+    first fault (the time its neighbours need to report their side, an intruder's name included)
+    the turbine's nodes still running are stopped (`due`), and the other turbines of a farm go on
+    to the end. A fault of the run itself (refused, interrupted, recording failed) stops it all.
+    """
+
+    def __init__(self, summary: Summary, echo, namespaces: list[str], grace_s: float):
+        self.summary, self.echo, self.namespaces, self.grace_s = summary, echo, namespaces, grace_s
+        self.first: dict[str, float] = {}  # turbine -> when its first fault was seen
+        self.isolated: set[str] = set()  # turbines whose remaining nodes were stopped
+        self.run_fault_at: float | None = None
+
+    def report(self, line: str, ns: str | None = None, code: int | None = None, quiet: bool = False) -> None:
+        if line in self.summary.problems:
+            return
+        now = time.perf_counter()
+        if ns is None or ns not in self.namespaces:
+            self.run_fault_at = self.run_fault_at or now
+            _fault(self.summary, None if quiet else self.echo, set(), line, code)
+        elif ns in self.first:
+            self.summary.problems.append(line)
+            self.summary.followups.setdefault(ns, []).append(line)
+        else:
+            self.first[ns] = now
+            more = len(self.namespaces) > 1 and not quiet
+            _fault(self.summary, None if quiet else self.echo, set(),
+                   line + (f"; turbine {ns} is stopped, the others go on" if more else ""), code)
+
+    def due(self) -> list[str]:
+        """The faulty turbines whose grace has passed and whose nodes are still to be stopped."""
+        now = time.perf_counter()
+        due = [ns for ns, at in self.first.items() if ns not in self.isolated and now - at > self.grace_s]
+        self.isolated.update(due)
+        return due
+
+    def over(self) -> bool:
+        """Nothing left to run: a fault of the run itself, or every turbine faulty, and the grace passed."""
+        now = time.perf_counter()
+        if self.run_fault_at is not None:
+            return now - self.run_fault_at > self.grace_s
+        return len(self.isolated) == len(self.namespaces)
+
+
+def _isolate(ns: str, children: dict, local_nodes: list) -> None:
+    """Stop the nodes of turbine `ns` still running (SIGTERM to its node processes)."""
+    for name, proc in children.items():
+        if _namespace(name) == ns and proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGTERM)
+                proc.send_signal(signal.SIGCONT)
+    for node in local_nodes:
+        if node.get_namespace() == ns:
+            node.stop(f"turbine {ns} stopped after a fault")
 
 
 def _how(returncode: int) -> str:
