@@ -448,9 +448,9 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     children[absolute(ns, role)] = _spawn(ns, role, settings, plan_bytes, env)
                     continue
                 if twin is None:
-                    twin = plan.twin()
-                local_nodes.append(_local_node(role, ns, twin, settings, drive_bags.get(role), context,
-                                               drive_topics.get(role)))
+                    twin, digest = plan.twin(), plan.digest()
+                local_nodes.append(_local_node(role, ns, twin, dict(settings, plan_digest=digest), drive_bags.get(role),
+                                               context, drive_topics.get(role)))
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         for node in local_nodes:
             executor.add_node(node)
@@ -542,7 +542,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
 
 def _exit_code(children: dict, local_nodes: list, statuses: dict, isolated: set[str] = frozenset()) -> int:
     """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
-    before rejected input 3 before stalled 4 before a node stopped by a signal 130. The nodes
+    before refused 2 (configurations differ) before rejected input 3 before stalled 4 before a
+    node stopped by a signal 130. The nodes
     the bring-up stopped itself to isolate a faulty turbine do not count (its fault does)."""
     def own_stop(name, code):
         return _namespace(name) in isolated and code in (130, -signal.SIGTERM)
@@ -553,7 +554,7 @@ def _exit_code(children: dict, local_nodes: list, statuses: dict, isolated: set[
     if any(s["message"].startswith("tampered") for s in statuses.values()):
         codes.append(5)
     bad = [c for c in codes if c not in (0, None)]
-    for code in (5, 3, 4, 130):
+    for code in (5, 2, 3, 4, 130):
         if code in bad:
             return code
     return 4 if bad else 0

@@ -55,7 +55,7 @@ from windtwin_ros.lockstep import Lockstep, parse_pace, sleep_until
 from windtwin_ros.params import NODE_DEFAULTS, PLAN_ON_STDIN, unflatten
 from windtwin_ros.qos import message_class, twin_qos
 
-EXIT_OK, EXIT_FAULT, EXIT_STALL, EXIT_TAMPERED, EXIT_INTERRUPTED = 0, 3, 4, 5, 130
+EXIT_OK, EXIT_REFUSED, EXIT_FAULT, EXIT_STALL, EXIT_TAMPERED, EXIT_INTERRUPTED = 0, 2, 3, 4, 5, 130
 
 
 def make_executor(context=None):
@@ -94,10 +94,12 @@ class LockstepNode(Node):
         self.timeout_s = float(p["timeout_s"])
         self.startup_timeout_s = float(p["startup_timeout_s"])
         self.ns = self.get_namespace()
+        digest = str(p["plan_digest"])
         if twin is None:
             plan = plan_from_parameters(self, p)
             self._check_role(plan.wiring_table())
             twin = plan.twin(nodes=[self.role])
+            digest = plan.digest()
         self._check_role(twin.wiring)
         self.twin = twin
         wiring = twin.wiring
@@ -140,6 +142,11 @@ class LockstepNode(Node):
         self._all_pubs = dict(self.pubs, **{DIAGNOSTICS_TOPIC: self.diag_pub})
         if self.clock_pub is not None:
             self._all_pubs[p["clock_topic"]] = self.clock_pub
+        self.consensus = None
+        if digest:  # a twin handed over without its plan's digest takes no part
+            from windtwin_ros.consensus import PlanConsensus
+
+            self.consensus = PlanConsensus(self, digest, wiring.node_names)
         self._setup_source()
         self._setup_control(wiring, p, qos, extra)
         self._setup_settings()
@@ -199,9 +206,15 @@ class LockstepNode(Node):
                 missing.append(f"{sub.topic_name} has no publisher")
         if self.source_sub is not None and not self.stepper.available(0):
             missing.append(f"no sample on {self.source_sub.topic_name} yet")
+        if self.consensus is not None and self.consensus.missing():
+            missing.append(f"no configuration digest from {', '.join(self.consensus.missing())} yet")
         return missing
 
     def _check_barrier(self) -> None:
+        refusal = self.consensus.disagreement() if self.consensus is not None else ""
+        if refusal:
+            self._fail(ERROR, EXIT_REFUSED, refusal)
+            return
         missing = self.graph_missing()
         if missing:
             waited = time.perf_counter() - self.created
@@ -356,6 +369,8 @@ class LockstepNode(Node):
         # Timers left running keep the EventsExecutor from returning once the future is done.
         self._barrier_timer.cancel()
         self._watchdog.cancel()
+        if self.consensus is not None:
+            self.consensus.timer.cancel()
         if self._naming is not None:
             self._naming.cancel()
         self.future.set_result(code)
@@ -375,6 +390,8 @@ class LockstepNode(Node):
             "lateness_p99_ms": round(stats.lateness_ms(99), 4),
             "pace": self.pace,
         }
+        if self.consensus is not None:
+            values["plan_digest"] = self.consensus.digest
         if ls.epoch:
             values["run"] = ls.epoch + 1
         unit = getattr(self.stepper, "unit", None)

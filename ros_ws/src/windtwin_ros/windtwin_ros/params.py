@@ -38,6 +38,7 @@ NODE_DEFAULTS: dict[str, object] = {
     "qos_depth": 1000,  # keep_last depth of every twin topic
     "twin_factory": "",  # module:function planning the run from the config (default windtwin.cosim.plan:make_plan)
     "plan_file": "",  # the plan the bring-up wrote (windtwin.cosim.plan); empty: plan from the config here
+    "plan_digest": "",  # the plan's digest when the twin is handed over built (windtwin_ros.consensus)
 }
 
 
