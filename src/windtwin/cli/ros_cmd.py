@@ -1,4 +1,4 @@
-"""`windtwin up`, `record`, `replay`, `monitor` and `topics`: the ROS 2 twin from the command line.
+"""`windtwin up`, `hosts`, `summary`, `record`, `replay`, `monitor` and `topics`: the ROS 2 twin from the command line.
 
 The work is done by the ROS package windtwin_ros, imported only when a command runs (the core
 never imports rclpy). `record`, `monitor`, `topics` and the play mode of `replay` take the
@@ -20,6 +20,7 @@ from windtwin.terminal import add_progress_arguments
 
 def register(sub) -> None:
     _register_up(sub)
+    _register_hosts(sub)
     commands = _ros_commands()
     helps = {"record": "record ROS topics to MCAP, like ros2 bag record",
              "replay": "play an MCAP bag like ros2 bag play, or drive a live twin from it",
@@ -102,6 +103,58 @@ def _register_up(sub) -> None:
                         "(2024-06-01T12:00:00Z) or now (default: outputs.start_epoch, else 0)")
     add_progress_arguments(p)
     p.set_defaults(func=run_up)
+
+
+def _register_hosts(sub) -> None:
+    p = sub.add_parser("hosts", help="write what each host of a twin over several hosts needs (plans, node "
+                                     "commands, compose files) from one run configuration")
+    p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
+    p.add_argument("--hosts", required=True, help="host names or addresses, comma separated (a,b,c)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder to write (DIR/<host>/, DIR/hosts.json)")
+    p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
+    p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
+    p.add_argument("--pace", default="max", help="max, realtime or a factor of real time")
+    p.add_argument("--timeout", type=cli_number("timeout_s"), default=2.0,
+                   help="wall seconds a node waits for an input before it reports it missing (default 2)")
+    p.add_argument("--domain-id", type=cli_number("domain_id"), default=0, help="ROS_DOMAIN_ID of the run")
+    p.add_argument("--assign", nargs="+", default=[], metavar="ROLE=HOST",
+                   help="put every turbine's ROLE node on HOST (the others go round robin)")
+    p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION", help="planner of the twin (as for up)")
+    p.set_defaults(func=run_hosts)
+    s = sub.add_parser("summary", help="wait for a running twin's nodes to finish (from any host of the "
+                                       "domain) and print the run's summary")
+    s.add_argument("--namespace", nargs="+", default=["/wt1"], help="turbine namespaces (default /wt1)")
+    s.add_argument("--domain-id", type=cli_number("domain_id"), help="ROS_DOMAIN_ID (default: the environment's)")
+    s.add_argument("--wait", type=cli_number("timeout_s"), default=600.0,
+                   help="wall seconds to wait for the nodes to finish (default 600)")
+    s.set_defaults(func=run_summary)
+
+
+def run_hosts(args) -> int:
+    _bringup()
+    from windtwin_ros.hosts import write_hosts
+
+    assign = {}
+    for item in args.assign:
+        role, sep, host = item.partition("=")
+        if not sep:
+            raise InputError("--assign", item, "ROLE=HOST")
+        assign[role] = host
+    manifest = write_hosts(args.config, args.hosts, args.out, turbines=args.turbines, duration=args.duration,
+                           pace=args.pace, timeout_s=args.timeout, domain_id=args.domain_id, assign=assign,
+                           twin_factory=args.twin_factory)
+    for host, nodes in manifest["hosts"].items():
+        print(f"{host}: {' '.join(nodes) or '(no nodes)'}  ->  {args.out}/{host}/nodes.sh")
+    for ns, digest in manifest["turbines"].items():
+        print(f"{ns}: plan digest {digest[:16]}")
+    return 0
+
+
+def run_summary(args) -> int:
+    _bringup()
+    from windtwin_ros.hosts import summary
+
+    return summary(args.namespace, domain_id=args.domain_id, wait_s=args.wait).exit_code
 
 
 def _add_drive_arguments(p) -> None:

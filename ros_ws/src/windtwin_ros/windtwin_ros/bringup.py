@@ -286,7 +286,7 @@ class _Supervisor:
         return found
 
 
-def _node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
+def node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
                    pacer: bool = False, waits: "Waits | None" = None):
     waits = waits or Waits()
     settings = {
@@ -381,7 +381,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
 
     t_start = time.perf_counter()
     phases = _Phases(t_start, echo)
-    turbine_plans = [(cfg.namespace, _plan(cfg, twin_factory)) for cfg in bring.turbines]
+    turbine_plans = [(cfg.namespace, turbine_plan(cfg, twin_factory)) for cfg in bring.turbines]
     wiring = turbine_plans[0][1].wiring_table()
     env = ros_env(domain_id, participants(layout, len(turbine_plans), len(wiring.node_names)))
     for role in drive:
@@ -439,7 +439,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 # One pacer per turbine (its source node): the lockstep makes the others follow it,
                 # and pacing every node against its own start time would add up their start offsets.
                 pacer = role == pacers[ns]
-                settings = _node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
+                settings = node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
                                           bool(record), clock_topic if index == 0 and pacer else "", twin_factory,
                                           use_sim_time, pacer=pacer, waits=waits)
                 expected_nodes.append(absolute(ns, f"{role}_drive" if role in drive else role))
@@ -678,7 +678,7 @@ def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float =
             return
 
 
-def _plan(cfg: dict, twin_factory: str):
+def turbine_plan(cfg: dict, twin_factory: str):
     """The plan of one turbine: the factory's, else the (cached) plan of the real twin."""
     if twin_factory:
         from windtwin.cosim.plan import import_object
@@ -744,17 +744,21 @@ def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
     return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context)
 
 
-def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> subprocess.Popen:
-    """A node process: its settings as ROS parameters on the command line, the plan on its stdin
-    (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
-    args = []
-    for name, value in dict(settings, role=role, plan_file=PLAN_ON_STDIN).items():
+def node_arguments(ns: str, role: str, settings: dict) -> list[str]:
+    """`--ros-args` of a node process: its name, namespace and settings as `-p name:=value`."""
+    args = ["--ros-args", "-r", f"__node:={role}", "-r", f"__ns:={ns}"]
+    for name, value in dict(settings, role=role).items():
         if value == "" or value is None:
             continue
         text = ("true" if value else "false") if isinstance(value, bool) else str(value)
         args += ["-p", f"{name}:={text}"]
-    cmd = [sys.executable, "-m", "windtwin_ros.node", "--ros-args", "-r", f"__node:={role}", "-r", f"__ns:={ns}",
-           *args]
+    return args
+
+
+def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> subprocess.Popen:
+    """A node process: its settings as ROS parameters on the command line, the plan on its stdin
+    (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
+    cmd = [sys.executable, "-m", "windtwin_ros.node", *node_arguments(ns, role, dict(settings, plan_file=PLAN_ON_STDIN))]
     env = dict(env, WINDTWIN_PARENT_PID=str(os.getpid()))
     # no preexec_fn: subprocess can then start the child with vfork, several times faster than a
     # fork of this process; the child ties its life to ours itself (node.die_with_parent)

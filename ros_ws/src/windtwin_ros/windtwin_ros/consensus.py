@@ -7,9 +7,11 @@ plan's bytes) on the latched topic `{ns}/twin/plan` (RELIABLE, TRANSIENT_LOCAL, 
 again every `REPEAT_S` wall seconds while it runs: rclpy's EventsExecutor does not signal what a
 subscription received before its node was added to it (a latched sample can be lost that way,
 seen here), so a node that joins late gets every digest within REPEAT_S. Its start barrier waits
-for the digests of all nodes of its turbine. If they differ, every node refuses with the same line,
-naming the odd node(s) and both digests (the odd ones are those outside the most common digest),
-and exits with status 2.
+for the digests of all nodes of its turbine. Once a node sees two digests it waits `LINGER_S`
+more (still repeating its own, so that every other node sees the difference too, even where the
+odd node would refuse first), then refuses with the line every node gives alike: the odd node(s)
+(those outside the most common digest; a tie goes to the smaller digest) and both digests; it
+exits with status 2.
 
 The topic is not a twin coupling topic: it is not recorded and the bags stay as they were.
 """
@@ -23,6 +25,7 @@ from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY
 PLAN_TOPIC = "twin/plan"
 DIGEST_KEY = "plan_digest"
 REPEAT_S = 0.5
+LINGER_S = 4 * REPEAT_S
 SHOWN = 16  # hex digits of a digest in messages (64 bits: enough to tell two plans apart)
 
 
@@ -70,10 +73,8 @@ class PlanConsensus:
         return sorted(self.expected - set(self.seen))
 
     def disagreement(self) -> str:
-        """'' when every node's digest is known and all are equal; else the refusal line."""
-        if self.missing():
-            return ""
-        digests = {name: self.seen[name] for name in sorted(self.expected)}
+        """'' while every digest seen is the same; else the refusal line."""
+        digests = {name: self.seen[name] for name in sorted(self.seen)}
         counts = Counter(digests.values())
         if len(counts) == 1:
             return ""

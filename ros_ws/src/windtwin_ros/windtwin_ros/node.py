@@ -143,6 +143,7 @@ class LockstepNode(Node):
         if self.clock_pub is not None:
             self._all_pubs[p["clock_topic"]] = self.clock_pub
         self.consensus = None
+        self._refused_at = None
         if digest:  # a twin handed over without its plan's digest takes no part
             from windtwin_ros.consensus import PlanConsensus
 
@@ -213,7 +214,11 @@ class LockstepNode(Node):
     def _check_barrier(self) -> None:
         refusal = self.consensus.disagreement() if self.consensus is not None else ""
         if refusal:
-            self._fail(ERROR, EXIT_REFUSED, refusal)
+            from windtwin_ros.consensus import LINGER_S
+
+            self._refused_at = self._refused_at or time.perf_counter()
+            if time.perf_counter() - self._refused_at > LINGER_S:
+                self._fail(ERROR, EXIT_REFUSED, refusal)
             return
         missing = self.graph_missing()
         if missing:
