@@ -33,7 +33,10 @@ def test_the_loopback_profile_announces_to_every_participant_of_the_farm():
     assert "0.0.0.0" not in text and "multicast" not in text.lower().replace("no multicast", "")
     env = restrict_to_loopback({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, eight)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"  # else rmw_fastrtps caps it at 32 again
-    assert env[PROFILE_VARIABLE].endswith(f"fastdds_loopback_{peers_range(eight)}.xml")
+    assert env[PROFILE_VARIABLE].endswith(f"fastdds_loopback_{peers_range(eight)}_udp.xml")
+    assert "<transport_id>windtwin_shm</transport_id>\n        <transport_id>windtwin_loopback" not in text
+    one = loopback_profile(participants("processes", 1, 6)).read_text()
+    assert "<transport_id>windtwin_shm</transport_id>\n        <transport_id>windtwin_loopback" in one
     subnet = restrict_to_loopback({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, eight)
     assert PROFILE_VARIABLE not in subnet  # another range is the user's choice, left alone
     with pytest.raises(InputError, match="DDS participants"):

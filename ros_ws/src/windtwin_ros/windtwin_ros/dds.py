@@ -21,9 +21,14 @@ range into windtwin's cache folder and named by FASTRTPS_DEFAULT_PROFILES_FILE, 
 rmw_fastrtps reads; a user's own profile (that variable already set) is left alone.
 
 Measured on this 2-core machine (40 bare rclpy processes, each waiting to see all 40): LOCALHOST
-8 never complete; this profile 40 of 40 after at most 8.5 s; Fast DDS's discovery server
+8 never complete; this profile 40 of 40 after at most 5.1-8.5 s; Fast DDS's discovery server
 (`fast-discovery-server` of the wheels) 40 of 40 after at most 14.7 s, and a client there sees
 only the endpoints of its own topics, which the bring-up's look at the domain needs in full.
+With shared memory among the transports, one of two such runs of 40 processes never completed
+and its processes hung at exit (a Fast DDS writer lock, seen in a bring-up of 8 turbines too, and
+"open_and_lock_file failed" errors of the SHM ports); UDP on loopback alone completed both in
+54-65 s. So the profile keeps shared memory for up to `SHM_PARTICIPANTS` processes (a turbine
+farm of five, as rmw_fastrtps's own LOCALHOST setup has it) and is UDP on loopback only above.
 
 A DDS client that is not ROS (Eclipse Cyclone DDS, PyPI `cyclonedds`) sees such a twin only
 over loopback unicast: `cyclonedds_loopback_config()` is its CYCLONEDDS_URI (the loopback
@@ -46,6 +51,7 @@ TOOL_PARTICIPANTS = 16
 # the RTPS port mapping gives participant i of domain d the unicast port 7400 + 250 d + 10 + 2 i
 # (OMG DDSI-RTPS 2.5, 9.6.1.1): indices above 119 would fall into the next domain's ports
 MAX_PEERS_RANGE = 120
+SHM_PARTICIPANTS = 32
 
 
 def peers_range(participants: int) -> int:
@@ -61,8 +67,9 @@ def peers_range(participants: int) -> int:
     return wanted
 
 
-def loopback_profile_text(peers: int) -> str:
+def loopback_profile_text(peers: int, shared_memory: bool = True) -> str:
     """The Fast DDS profile of a LOCALHOST twin announcing to `peers` participant indices."""
+    shm = "        <transport_id>windtwin_shm</transport_id>\n" if shared_memory else ""
     return f"""<?xml version="1.0" encoding="UTF-8" ?>
 <!-- windtwin: Fast DDS on loopback and shared memory only, unicast discovery of {peers} participants -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -81,8 +88,7 @@ def loopback_profile_text(peers: int) -> str:
   <participant profile_name="windtwin_localhost" is_default_profile="true">
     <rtps>
       <userTransports>
-        <transport_id>windtwin_shm</transport_id>
-        <transport_id>windtwin_loopback_udp</transport_id>
+{shm}        <transport_id>windtwin_loopback_udp</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
       <builtin>
@@ -105,8 +111,9 @@ def loopback_profile(participants: int = 1) -> Path:
     from windtwin.cosim.plan import cache_dir
 
     peers = peers_range(participants)
-    text = loopback_profile_text(peers)
-    path = cache_dir() / f"fastdds_loopback_{peers}.xml"
+    shared_memory = participants <= SHM_PARTICIPANTS
+    text = loopback_profile_text(peers, shared_memory)
+    path = cache_dir() / f"fastdds_loopback_{peers}{'' if shared_memory else '_udp'}.xml"
     if not path.is_file() or path.read_text() != text:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + f".{os.getpid()}")

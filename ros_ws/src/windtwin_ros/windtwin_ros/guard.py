@@ -17,6 +17,12 @@ writers are matched now. So the guard
   arrives while more than one writer is matched as an intrusion: the message is dropped, the
   intruder is named (node, namespace, GID) from the graph, and the owner stops the run, since
   from then on no message on that topic can be told apart from a forged one.
+
+How many writers are matched is read from the subscription once, when the barrier pins the
+producer, and then kept from the matched events' current count: asking rcl for it at every
+message cost 50-95 us a call here (a node's 2-4 inputs each step, about 15 calls per step of a
+turbine). Once pinned the node is in its executor, so no matched event is missed; a count
+other than one is checked against the subscription before it is called an intrusion.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ class ProducerGuard:
     node: object = None  # the rclpy Node (graph queries)
     pinned: str | None = None
     matched_total: int = 0
+    matched_now: int = 0  # writers matched now: read at pin(), then from the matched events
     intrusion: str = ""
     intruders: list[str] = field(default_factory=list)
 
@@ -46,6 +53,7 @@ class ProducerGuard:
     def on_matched(self, info) -> None:
         """The subscription's matched event (rclpy QoSSubscriptionMatchedInfo)."""
         self.matched_total = max(self.matched_total, int(info.total_count))
+        self.matched_now = int(info.current_count)
         if self.pinned is not None and self.matched_total > 1 and not self.intrusion:
             self._intrude(f"a second publisher matched {self.topic}")
 
@@ -55,9 +63,11 @@ class ProducerGuard:
             return False
         if self.pinned is None:
             return True  # before the barrier: checked when the barrier pins the producer
-        if self.subscription.get_publisher_count() != 1:
-            self._intrude(f"{self.subscription.get_publisher_count()} publishers matched on {self.topic}")
-            return False
+        if self.matched_now != 1:
+            self.matched_now = self.subscription.get_publisher_count()
+            if self.matched_now != 1:
+                self._intrude(f"{self.matched_now} publishers matched on {self.topic}")
+                return False
         return True
 
     # -- the barrier --------------------------------------------------------------------------
@@ -78,6 +88,7 @@ class ProducerGuard:
             self._intrude(f"{self.matched_total} publishers have matched {self.topic} before the start")
             return False
         self.pinned = legit[0][1]
+        self.matched_now = self.subscription.get_publisher_count()
         return True
 
     def unnamed(self) -> bool:
