@@ -35,9 +35,11 @@ def farm_row(layout: str, turbines: int, duration: float, domain_id: int) -> str
     factor = float(rtf.group(1)) if rtf else 0.0
     complete = bool(steps) and steps.group(1) == steps.group(2)
     held = done.returncode == 0 and complete and factor >= 0.99
+    problem = next((line for line in out.splitlines() if line.startswith("problem:")), "")
     return (f"--layout {layout:9s} --turbines {turbines:2d}: real-time factor {factor:5.2f}, lateness p99 "
             f"{float(p99.group(1)) if p99 else float('nan'):9.3f} ms, exit {done.returncode}, "
-            f"{'holds' if held else 'misses'} 1x, whole command {whole:6.1f} s")
+            f"{'holds' if held else 'misses'} 1x, whole command {whole:6.1f} s"
+            + (f"\n    {problem[:200]}" if problem else ""))
 
 
 def main() -> None:

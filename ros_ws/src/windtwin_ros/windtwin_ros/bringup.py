@@ -502,6 +502,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 faults.report(f"recording stopped: {recorder.failure}", code=EXIT_RECORDING)
             for ns in faults.due():
                 _isolate(ns, children, local_nodes)
+            for ns in faults.overdue(STOP_GRACE_S):  # a node process that does not end on SIGTERM
+                _isolate(ns, children, local_nodes, signal.SIGKILL)
             if len(codes) == len(children) + len(local_nodes) or faults.over():
                 break
     finally:
@@ -596,6 +598,8 @@ class _Faults:
         self.summary, self.echo, self.namespaces, self.grace_s = summary, echo, namespaces, grace_s
         self.first: dict[str, float] = {}  # turbine -> when its first fault was seen
         self.isolated: set[str] = set()  # turbines whose remaining nodes were stopped
+        self.isolated_at: dict[str, float] = {}
+        self.killed: set[str] = set()
         self.run_fault_at: float | None = None
 
     def report(self, line: str, ns: str | None = None, code: int | None = None, quiet: bool = False) -> None:
@@ -619,7 +623,15 @@ class _Faults:
         now = time.perf_counter()
         due = [ns for ns, at in self.first.items() if ns not in self.isolated and now - at > self.grace_s]
         self.isolated.update(due)
+        self.isolated_at.update({ns: now for ns in due})
         return due
+
+    def overdue(self, limit_s: float) -> list[str]:
+        """The isolated turbines stopped more than limit_s ago, once each (their nodes get SIGKILL)."""
+        now = time.perf_counter()
+        late = [ns for ns, at in self.isolated_at.items() if ns not in self.killed and now - at > limit_s]
+        self.killed.update(late)
+        return late
 
     def over(self) -> bool:
         """Nothing left to run: a fault of the run itself, or every turbine faulty, and the grace passed."""
@@ -629,13 +641,15 @@ class _Faults:
         return len(self.isolated) == len(self.namespaces)
 
 
-def _isolate(ns: str, children: dict, local_nodes: list) -> None:
-    """Stop the nodes of turbine `ns` still running (SIGTERM to its node processes)."""
+def _isolate(ns: str, children: dict, local_nodes: list, sig: int = signal.SIGTERM) -> None:
+    """Stop the nodes of turbine `ns` still running (`sig` to its node processes)."""
     for name, proc in children.items():
         if _namespace(name) == ns and proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):
-                proc.send_signal(signal.SIGTERM)
+                proc.send_signal(sig)
                 proc.send_signal(signal.SIGCONT)
+    if sig == signal.SIGKILL:
+        return
     for node in local_nodes:
         if node.get_namespace() == ns:
             node.stop(f"turbine {ns} stopped after a fault")
