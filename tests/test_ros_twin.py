@@ -56,7 +56,7 @@ def test_layouts_and_offline_master_carry_identical_payloads(tmp_path):
     from windtwin_ros.bringup import run
 
     digests, residuals = {}, {}
-    for layout in ("single", "processes"):
+    for layout in ("single", "processes", "turbines"):
         bag = tmp_path / f"{layout}.mcap"
         summary = run({"duration_s": 0.5}, layout=layout, record=str(bag), domain_id=domain(), twin_factory=TOY,
                       echo=None)

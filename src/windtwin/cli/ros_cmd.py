@@ -67,8 +67,8 @@ def _ros_package_missing(args=None) -> int:
 def _register_up(sub) -> None:
     p = sub.add_parser("up", help="bring the ROS 2 twin up (no ros2 launch needed), run it, stop it")
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
-    p.add_argument("--layout", default="processes", choices=("processes", "single"),
-                   help="one process per node, or every node in this process")
+    p.add_argument("--layout", default="processes", choices=("processes", "turbines", "single"),
+                   help="one process per node, one process per turbine, or every node in this process")
     p.add_argument("--namespace", help="namespace of the turbine (default: the config's, /wt1)")
     p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
     p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")

@@ -1,9 +1,10 @@
 """Launchless bring-up of the twin: `windtwin up` and `windtwin_ros.bringup.run(...)`.
 
 Plans every turbine once (`windtwin.cosim.plan`, cached), then starts the nodes of each
-turbine either as processes (one per node: `--ros-args -r __node:=... -r __ns:=... -p ...`,
-the plan on its standard input, so nothing is written to disk) or all in this process on one
-executor, optionally records every twin topic, and supervises the run: it reports its phases
+turbine either as processes (`processes`, one per node: `--ros-args -r __node:=... -r __ns:=...
+-p ...`, the plan on its standard input, so nothing is written to disk), one process per turbine
+(`turbines`, `windtwin_ros.turbine_process`) or all in this process on one executor (`single`),
+optionally records every twin topic, and supervises the run: it reports its phases
 (planned, spawned, discovered, running) as they happen and a fault the moment it is seen (a
 node that exits, a node's ERROR or STALE diagnostics, a recording that cannot go on), then
 stops the nodes (SIGTERM, SIGKILL after 5 s) and prints the `Summary`.
@@ -23,6 +24,7 @@ environment says otherwise) and `domain_id` isolates runs from each other.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -42,7 +44,7 @@ from windtwin_ros.params import PLAN_ON_STDIN
 if TYPE_CHECKING:
     from windtwin.cosim.config import RunConfig
 
-LAYOUTS = ("processes", "single")
+LAYOUTS = ("processes", "turbines", "single")
 STOP_GRACE_S = 5.0
 
 
@@ -166,8 +168,10 @@ def _check_numbers(timeout_s: float, domain_id: int | None) -> None:
 
 
 def participants(layout: str, turbines: int, nodes_per_turbine: int) -> int:
-    """DDS processes of a bring-up: a node process per node (processes) and the bring-up's own."""
-    return 1 + (turbines * nodes_per_turbine if layout == "processes" else 0)
+    """DDS processes of a bring-up: a process per node (processes) or per turbine (turbines),
+    and the bring-up's own."""
+    per_turbine = {"processes": nodes_per_turbine, "turbines": 1}.get(layout, 0)
+    return 1 + turbines * per_turbine
 
 
 def ros_env(domain_id: int | None, participants: int = 1) -> dict[str, str]:
@@ -435,6 +439,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             table = plan.wiring_table()
             twin = None
             plan_bytes = None
+            grouped: dict[str, dict] = {}  # layout turbines: role -> settings of this turbine's process
             for role in table.node_names:
                 # One pacer per turbine (its source node): the lockstep makes the others follow it,
                 # and pacing every node against its own start time would add up their start offsets.
@@ -447,10 +452,15 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     plan_bytes = plan_bytes or plan.to_bytes()
                     children[absolute(ns, role)] = _spawn(ns, role, settings, plan_bytes, env)
                     continue
+                if layout == "turbines" and role not in drive:
+                    grouped[role] = settings
+                    continue
                 if twin is None:
                     twin, digest = plan.twin(), plan.digest()
                 local_nodes.append(_local_node(role, ns, twin, dict(settings, plan_digest=digest), drive_bags.get(role),
                                                context, drive_topics.get(role)))
+            if grouped:
+                children[absolute(ns, TURBINE_PROCESS)] = _spawn_turbine(ns, grouped, plan.to_bytes(), env)
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         for node in local_nodes:
             executor.add_node(node)
@@ -773,6 +783,11 @@ def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> 
     """A node process: its settings as ROS parameters on the command line, the plan on its stdin
     (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
     cmd = [sys.executable, "-m", "windtwin_ros.node", *node_arguments(ns, role, dict(settings, plan_file=PLAN_ON_STDIN))]
+    return _start(cmd, plan_bytes, env, role)
+
+
+def _start(cmd: list[str], stdin_bytes: bytes, env: dict, what: str) -> subprocess.Popen:
+    """A child process of the bring-up, fed `stdin_bytes` on its standard input."""
     env = dict(env, WINDTWIN_PARENT_PID=str(os.getpid()))
     # no preexec_fn: subprocess can then start the child with vfork, several times faster than a
     # fork of this process; the child ties its life to ours itself (node.die_with_parent)
@@ -782,13 +797,23 @@ def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> 
 
     def feed():
         try:
-            proc.stdin.write(plan_bytes)
+            proc.stdin.write(stdin_bytes)
             proc.stdin.close()
         except (BrokenPipeError, OSError):
             pass  # the child died first; the supervisor reports it
 
-    threading.Thread(target=feed, name=f"plan to {role}", daemon=True).start()
+    threading.Thread(target=feed, name=f"plan to {what}", daemon=True).start()
     return proc
+
+
+TURBINE_PROCESS = "turbine"  # name of a turbine's process in messages: node /wt3/turbine exited ...
+
+
+def _spawn_turbine(ns: str, nodes: dict[str, dict], plan_bytes: bytes, env: dict) -> subprocess.Popen:
+    """The process of one turbine (`windtwin_ros.turbine_process`): its nodes' settings as a line of
+    JSON, then the plan, on its stdin."""
+    header = json.dumps({"namespace": ns, "nodes": nodes}).encode() + b"\n"
+    return _start([sys.executable, "-m", "windtwin_ros.turbine_process"], header + plan_bytes, env, ns)
 
 
 def _stop_children(children: dict[str, subprocess.Popen]) -> None:
