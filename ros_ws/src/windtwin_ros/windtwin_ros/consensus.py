@@ -3,11 +3,14 @@
 Nodes started on several hosts each read their own plan or parameters file; one started with
 another wind speed would otherwise step in lockstep with the others and give another result. So
 each node publishes the digest of its plan (`windtwin.cosim.plan.Plan.digest`, sha256 of the
-plan's bytes) on the latched topic `{ns}/twin/plan` (RELIABLE, TRANSIENT_LOCAL, depth 1), and
-again every `REPEAT_S` wall seconds while it runs: rclpy's EventsExecutor does not signal what a
-subscription received before its node was added to it (a latched sample can be lost that way,
-seen here), so a node that joins late gets every digest within REPEAT_S. Its start barrier waits
-for the digests of all nodes of its turbine. Once a node sees two digests it waits `LINGER_S`
+plan's bytes) on the latched topic `{ns}/twin/plan` (RELIABLE, TRANSIENT_LOCAL, `plan_qos`), and
+again every `REPEAT_S` wall seconds while it runs, so that a node that joins late gets every
+digest within REPEAT_S. The barrier also takes what the subscription holds itself (`poll`):
+DDS signals "data available" only when a reader goes from nothing unread to something, and
+rclpy's EventsExecutor misses that signal for what arrives before the node is added to it, so a
+latched digest taken in that moment would stay unread, and nothing after it signalled (seen
+here: a farm in one process never completed its barrier). Its start barrier waits for the
+digests of all nodes of its turbine. Once a node sees two digests it waits `LINGER_S`
 more (still repeating its own, so that every other node sees the difference too, even where the
 odd node would refuse first), then refuses with the line every node gives alike: the odd node(s)
 (those outside the most common digest; a tie goes to the smaller digest) and both digests; it
@@ -25,14 +28,19 @@ from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY
 PLAN_TOPIC = "twin/plan"
 DIGEST_KEY = "plan_digest"
 REPEAT_S = 0.5
+READER_DEPTH = 100
 LINGER_S = 4 * REPEAT_S
 SHOWN = 16  # hex digits of a digest in messages (64 bits: enough to tell two plans apart)
 
 
-def plan_qos():
+def plan_qos(depth: int = 1):
+    """Latched: a writer keeps its last digest for readers that join later. A reader's history
+    is shared by all writers of the (keyless) topic, so readers keep `READER_DEPTH`: with depth 1
+    the digests of a turbine's six nodes overwrite each other before they are taken (seen with a
+    farm in one process)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -50,10 +58,9 @@ class PlanConsensus:
         self.expected = {f"{self.ns}/{role}" for role in roles}
         own = node.get_fully_qualified_name()
         self.seen: dict[str, str] = {own.removesuffix("_drive"): digest}
-        qos = plan_qos()
-        self.pub = node.create_publisher(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, qos)
-        self.sub = node.create_subscription(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, self._on_digests, qos,
-                                            raw=True)
+        self.pub = node.create_publisher(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, plan_qos())
+        self.sub = node.create_subscription(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, self._on_digests,
+                                            plan_qos(READER_DEPTH), raw=True)
         payload = diagnostics_payload(0, [status(own, OK, "configuration", {DIGEST_KEY: digest})])
         self.pub.publish(payload)
         self.timer = node.create_timer(REPEAT_S, lambda: self.pub.publish(payload),
@@ -68,12 +75,24 @@ class PlanConsensus:
             if digest:
                 self.seen[entry["name"].removesuffix("_drive")] = str(digest)
 
+    def poll(self) -> None:
+        """Take the digests the subscription holds unread (rclpy's executors take them the same way)."""
+        while True:
+            with self.sub.handle:
+                taken = self.sub.handle.take_message(self.sub.msg_type, self.sub.raw)
+            if taken is None:
+                return
+            self._on_digests(taken[0])
+
     def missing(self) -> list[str]:
         """Nodes of the turbine whose digest has not come yet."""
+        if self.expected - set(self.seen):
+            self.poll()
         return sorted(self.expected - set(self.seen))
 
     def disagreement(self) -> str:
         """'' while every digest seen is the same; else the refusal line."""
+        self.poll()
         digests = {name: self.seen[name] for name in sorted(self.seen)}
         counts = Counter(digests.values())
         if len(counts) == 1:
