@@ -1,9 +1,10 @@
 """Launchless bring-up of the twin: `windtwin up` and `windtwin_ros.bringup.run(...)`.
 
 Plans every turbine once (`windtwin.cosim.plan`, cached), then starts the nodes of each
-turbine either as processes (one per node: `--ros-args -r __node:=... -r __ns:=... -p ...`,
-the plan on its standard input, so nothing is written to disk) or all in this process on one
-executor, optionally records every twin topic, and supervises the run: it reports its phases
+turbine either as processes (`processes`, one per node: `--ros-args -r __node:=... -r __ns:=...
+-p ...`, the plan on its standard input, so nothing is written to disk), one process per turbine
+(`turbines`, `windtwin_ros.turbine_process`) or all in this process on one executor (`single`),
+optionally records every twin topic, and supervises the run: it reports its phases
 (planned, spawned, discovered, running) as they happen and a fault the moment it is seen (a
 node that exits, a node's ERROR or STALE diagnostics, a recording that cannot go on), then
 stops the nodes (SIGTERM, SIGKILL after 5 s) and prints the `Summary`.
@@ -23,6 +24,7 @@ environment says otherwise) and `domain_id` isolates runs from each other.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -42,7 +44,7 @@ from windtwin_ros.params import PLAN_ON_STDIN
 if TYPE_CHECKING:
     from windtwin.cosim.config import RunConfig
 
-LAYOUTS = ("processes", "single")
+LAYOUTS = ("processes", "turbines", "single")
 STOP_GRACE_S = 5.0
 
 
@@ -59,6 +61,7 @@ class Summary:
     bag: str | None = None
     exit_code: int = 0
     problems: list[str] = field(default_factory=list)
+    followups: dict[str, list[str]] = field(default_factory=dict)  # turbine -> reports after its first fault
     residuals: dict[str, float] = field(default_factory=dict)
     statuses: dict[str, dict] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
@@ -99,7 +102,9 @@ class Summary:
         ]
         if self.resets:
             lines.insert(2, f"reset {self.resets} time(s): the steps are those of the last run")
-        lines += [f"problem: {p}" for p in self.problems]
+        later = {line for lines_of in self.followups.values() for line in lines_of}
+        lines += [f"problem: {p}" for p in self.problems if p not in later]
+        lines += [f"  then in {ns}: " + "; ".join(reports) for ns, reports in self.followups.items()]
         lines.append(f"exit status {self.exit_code}")
         return "\n".join(lines)
 
@@ -162,7 +167,17 @@ def _check_numbers(timeout_s: float, domain_id: int | None) -> None:
         bounds.check("domain_id", value, "ROS_DOMAIN_ID")
 
 
-def ros_env(domain_id: int | None) -> dict[str, str]:
+def participants(layout: str, turbines: int, nodes_per_turbine: int) -> int:
+    """DDS processes of a bring-up: a process per node (processes) or per turbine (turbines),
+    and the bring-up's own."""
+    per_turbine = {"processes": nodes_per_turbine, "turbines": 1}.get(layout, 0)
+    return 1 + turbines * per_turbine
+
+
+def ros_env(domain_id: int | None, participants: int = 1) -> dict[str, str]:
+    """The environment of the bring-up's DDS participants: its domain, LOCALHOST discovery unless
+    set otherwise, one numeric thread per process, and for LOCALHOST the loopback profile sized
+    for `participants` DDS processes (`windtwin_ros.dds`)."""
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
@@ -172,7 +187,7 @@ def ros_env(domain_id: int | None) -> dict[str, str]:
         env.setdefault(name, "1")
     from windtwin_ros.dds import restrict_to_loopback
 
-    return restrict_to_loopback(env)
+    return restrict_to_loopback(env, participants)
 
 
 class _Supervisor:
@@ -223,6 +238,11 @@ class _Supervisor:
         """The last stamp every turbine reached."""
         return min(self.last_stamp.values()) if self.last_stamp else 0
 
+    def steps_stamp_of(self, namespaces: set[str]) -> int:
+        """The last stamp these turbines reached (all of them when none is left)."""
+        stamps = [stamp for ns, stamp in self.last_stamp.items() if ns in namespaces]
+        return min(stamps) if stamps else self.steps_stamp
+
     def _on_step(self, ns: str, payload: bytes) -> None:
         from windtwin.bag.cdr import header_stamp_ns
 
@@ -270,7 +290,7 @@ class _Supervisor:
         return found
 
 
-def _node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
+def node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
                    pacer: bool = False, waits: "Waits | None" = None):
     waits = waits or Waits()
     settings = {
@@ -362,12 +382,12 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     record, namespaces = bring.record, bring.namespaces
     if start_epoch is None:
         start_epoch = bring.turbines[0].outputs.start_epoch or 0
-    env = ros_env(domain_id)
 
     t_start = time.perf_counter()
     phases = _Phases(t_start, echo)
-    turbine_plans = [(cfg.namespace, _plan(cfg, twin_factory)) for cfg in bring.turbines]
+    turbine_plans = [(cfg.namespace, turbine_plan(cfg, twin_factory)) for cfg in bring.turbines]
     wiring = turbine_plans[0][1].wiring_table()
+    env = ros_env(domain_id, participants(layout, len(turbine_plans), len(wiring.node_names)))
     for role in drive:
         if role not in wiring.node_names:
             raise InputError("--drive", role, f"a node to replace, one of {', '.join(wiring.node_names)}")
@@ -396,6 +416,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     recorder = None
     children: dict[str, subprocess.Popen] = {}
     local_nodes = []
+    faults = _Faults(summary, echo, namespaces, grace_s=max(timeout_s + 1.0, 3.5))
     try:
         if record:
             from windtwin_ros.recorder import Recorder
@@ -418,11 +439,12 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             table = plan.wiring_table()
             twin = None
             plan_bytes = None
+            grouped: dict[str, dict] = {}  # layout turbines: role -> settings of this turbine's process
             for role in table.node_names:
                 # One pacer per turbine (its source node): the lockstep makes the others follow it,
                 # and pacing every node against its own start time would add up their start offsets.
                 pacer = role == pacers[ns]
-                settings = _node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
+                settings = node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
                                           bool(record), clock_topic if index == 0 and pacer else "", twin_factory,
                                           use_sim_time, pacer=pacer, waits=waits)
                 expected_nodes.append(absolute(ns, f"{role}_drive" if role in drive else role))
@@ -430,19 +452,22 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     plan_bytes = plan_bytes or plan.to_bytes()
                     children[absolute(ns, role)] = _spawn(ns, role, settings, plan_bytes, env)
                     continue
+                if layout == "turbines" and role not in drive:
+                    grouped[role] = settings
+                    continue
                 if twin is None:
-                    twin = plan.twin()
-                local_nodes.append(_local_node(role, ns, twin, settings, drive_bags.get(role), context,
-                                               drive_topics.get(role)))
+                    twin, digest = plan.twin(), plan.digest()
+                local_nodes.append(_local_node(role, ns, twin, dict(settings, plan_digest=digest), drive_bags.get(role),
+                                               context, drive_topics.get(role)))
+            if grouped:
+                children[absolute(ns, TURBINE_PROCESS)] = _spawn_turbine(ns, grouped, plan.to_bytes(), env)
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         for node in local_nodes:
             executor.add_node(node)
         local_names = [(node.get_fully_qualified_name(), node) for node in local_nodes]
         roles = tuple(wiring.node_names)
 
-        failed_at = None
         codes: dict[str, int] = {}
-        reported: set[str] = set()
         last_look = 0.0
         while True:
             phases.watch(supervisor, expected_nodes)
@@ -452,8 +477,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     last_look = now
                     others = supervisor.others(namespaces, roles, clock_owner, clock_topic)
                     if others:
-                        _fault(summary, echo, reported, "refused: " + "; ".join(others)
-                               + " (use another --domain-id, namespace or --clock-topic)", EXIT_REFUSED)
+                        faults.report("refused: " + "; ".join(others)
+                                      + " (use another --domain-id, namespace or --clock-topic)", code=EXIT_REFUSED)
                         break
                     waited = now - supervisor.created
                     if not supervisor.subs and waited > DISCOVERY_WAIT_S and (not supervisor.unnamed or waited > 3.0):
@@ -463,7 +488,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                     phases.mark("running", f"graph of {len(expected_nodes)} nodes complete, first step done",
                                 at=supervisor.first_clock)
             if stopping:
-                _fault(summary, echo, reported, f"stopped by {stopping[0]}", 130)
+                faults.report(f"stopped by {stopping[0]}", code=130)
                 break
             executor.spin_once(timeout_sec=0.02)
             t_sim = supervisor.steps_stamp / 1e9
@@ -473,45 +498,39 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 if name not in codes and proc.poll() is not None:
                     codes[name] = proc.returncode
                     if proc.returncode != 0:
-                        _fault(summary, echo, reported, f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s")
-                        failed_at = failed_at or time.perf_counter()
+                        faults.report(f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s", _namespace(name))
             for name, node in local_names:
                 if name not in codes and node.future.done():
                     codes[name] = node.exit_code
                     if node.exit_code != 0:
-                        _fault(summary, echo, reported, f"node {name} stopped with status {node.exit_code} "
-                                                        f"at t = {t_sim:.3f} s: {node.problem}")
-                        failed_at = failed_at or time.perf_counter()
+                        faults.report(f"node {name} stopped with status {node.exit_code} "
+                                      f"at t = {t_sim:.3f} s: {node.problem}", _namespace(name))
             for status in supervisor.statuses.values():
-                if status["level"] >= 2 and status["name"] not in reported:
-                    reported.add(status["name"])
-                    _fault(summary, echo, reported, f"{status['name']}: {status['message']}")
-                    failed_at = failed_at or time.perf_counter()
-            if recorder is not None and recorder.failure and "recorder" not in reported:
-                reported.add("recorder")
-                _fault(summary, echo, reported, f"recording stopped: {recorder.failure}", EXIT_RECORDING)
-                failed_at = failed_at or time.perf_counter()
-            if len(codes) == len(children) + len(local_nodes):
-                break
-            # after a fault the neighbours report their side once their stall timeout has passed (an
-            # intruder is named within 3 s); then stop them
-            if failed_at and time.perf_counter() - failed_at > max(timeout_s + 1.0, 3.5):
+                if status["level"] >= 2:
+                    faults.report(f"{status['name']}: {status['message']}", _namespace(status["name"]))
+            if recorder is not None and recorder.failure:
+                faults.report(f"recording stopped: {recorder.failure}", code=EXIT_RECORDING)
+            for ns in faults.due():
+                _isolate(ns, children, local_nodes)
+            for ns in faults.overdue(STOP_GRACE_S):  # a node process that does not end on SIGTERM
+                _isolate(ns, children, local_nodes, signal.SIGKILL)
+            if len(codes) == len(children) + len(local_nodes) or faults.over():
                 break
     finally:
         summary.phases = dict(phases.times)
         _stop_children(children)
         _drain(executor, supervisor, recorder)
         if summary.exit_code == 0:
-            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses)
+            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.isolated)
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
             if status["level"] >= 2 and not any(status["message"] in p for p in summary.problems):
-                summary.problems.append(f"{status['name']}: {status['message']}")
+                faults.report(f"{status['name']}: {status['message']}", _namespace(status["name"]), quiet=True)
             for key, value in status["values"].items():
                 if key.startswith("energy_residual_j/"):
                     summary.residuals[f"{status['name'].rsplit('/', 1)[0]}/{key.split('/', 1)[1]}"] = float(value)
-        summary.steps = supervisor.steps_stamp // step_ns
+        summary.steps = supervisor.steps_stamp_of(set(namespaces) - faults.isolated) // step_ns
         summary.resets = supervisor.resets
         if progress is not None:
             progress.close()
@@ -533,14 +552,21 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     return summary
 
 
-def _exit_code(children: dict, local_nodes: list, statuses: dict) -> int:
+def _exit_code(children: dict, local_nodes: list, statuses: dict, isolated: set[str] = frozenset()) -> int:
     """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
-    before rejected input 3 before stalled 4 before a node stopped by a signal 130."""
-    codes = [p.returncode for p in children.values()] + [n.exit_code for n in local_nodes if n.future.done()]
+    before refused 2 (configurations differ) before rejected input 3 before stalled 4 before a
+    node stopped by a signal 130. The nodes
+    the bring-up stopped itself to isolate a faulty turbine do not count (its fault does)."""
+    def own_stop(name, code):
+        return _namespace(name) in isolated and code in (130, -signal.SIGTERM)
+
+    codes = [p.returncode for name, p in children.items() if not own_stop(name, p.returncode)]
+    codes += [n.exit_code for n in local_nodes
+              if n.future.done() and not own_stop(n.get_fully_qualified_name(), n.exit_code)]
     if any(s["message"].startswith("tampered") for s in statuses.values()):
         codes.append(5)
     bad = [c for c in codes if c not in (0, None)]
-    for code in (5, 3, 4, 130):
+    for code in (5, 2, 3, 4, 130):
         if code in bad:
             return code
     return 4 if bad else 0
@@ -561,6 +587,82 @@ def _environment(env: dict, names: tuple[str, ...]):
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+
+
+def _namespace(name: str) -> str:
+    """The turbine (namespace) of a node's full name: /wt3/aero -> /wt3."""
+    return name.rsplit("/", 1)[0] or "/"
+
+
+class _Faults:
+    """The faults of a run, one line per turbine as they are seen.
+
+    A turbine's first fault is printed at once (`fault: ...`); what its other nodes report after
+    it (the input they miss since) is kept for the summary, not printed. `grace_s` after its
+    first fault (the time its neighbours need to report their side, an intruder's name included)
+    the turbine's nodes still running are stopped (`due`), and the other turbines of a farm go on
+    to the end. A fault of the run itself (refused, interrupted, recording failed) stops it all.
+    """
+
+    def __init__(self, summary: Summary, echo, namespaces: list[str], grace_s: float):
+        self.summary, self.echo, self.namespaces, self.grace_s = summary, echo, namespaces, grace_s
+        self.first: dict[str, float] = {}  # turbine -> when its first fault was seen
+        self.isolated: set[str] = set()  # turbines whose remaining nodes were stopped
+        self.isolated_at: dict[str, float] = {}
+        self.killed: set[str] = set()
+        self.run_fault_at: float | None = None
+
+    def report(self, line: str, ns: str | None = None, code: int | None = None, quiet: bool = False) -> None:
+        if line in self.summary.problems:
+            return
+        now = time.perf_counter()
+        if ns is None or ns not in self.namespaces:
+            self.run_fault_at = self.run_fault_at or now
+            _fault(self.summary, None if quiet else self.echo, set(), line, code)
+        elif ns in self.first:
+            self.summary.problems.append(line)
+            self.summary.followups.setdefault(ns, []).append(line)
+        else:
+            self.first[ns] = now
+            more = len(self.namespaces) > 1 and not quiet
+            _fault(self.summary, None if quiet else self.echo, set(),
+                   line + (f"; turbine {ns} is stopped, the others go on" if more else ""), code)
+
+    def due(self) -> list[str]:
+        """The faulty turbines whose grace has passed and whose nodes are still to be stopped."""
+        now = time.perf_counter()
+        due = [ns for ns, at in self.first.items() if ns not in self.isolated and now - at > self.grace_s]
+        self.isolated.update(due)
+        self.isolated_at.update({ns: now for ns in due})
+        return due
+
+    def overdue(self, limit_s: float) -> list[str]:
+        """The isolated turbines stopped more than limit_s ago, once each (their nodes get SIGKILL)."""
+        now = time.perf_counter()
+        late = [ns for ns, at in self.isolated_at.items() if ns not in self.killed and now - at > limit_s]
+        self.killed.update(late)
+        return late
+
+    def over(self) -> bool:
+        """Nothing left to run: a fault of the run itself, or every turbine faulty, and the grace passed."""
+        now = time.perf_counter()
+        if self.run_fault_at is not None:
+            return now - self.run_fault_at > self.grace_s
+        return len(self.isolated) == len(self.namespaces)
+
+
+def _isolate(ns: str, children: dict, local_nodes: list, sig: int = signal.SIGTERM) -> None:
+    """Stop the nodes of turbine `ns` still running (`sig` to its node processes)."""
+    for name, proc in children.items():
+        if _namespace(name) == ns and proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(sig)
+                proc.send_signal(signal.SIGCONT)
+    if sig == signal.SIGKILL:
+        return
+    for node in local_nodes:
+        if node.get_namespace() == ns:
+            node.stop(f"turbine {ns} stopped after a fault")
 
 
 def _how(returncode: int) -> str:
@@ -600,7 +702,7 @@ def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float =
             return
 
 
-def _plan(cfg: dict, twin_factory: str):
+def turbine_plan(cfg: dict, twin_factory: str):
     """The plan of one turbine: the factory's, else the (cached) plan of the real twin."""
     if twin_factory:
         from windtwin.cosim.plan import import_object
@@ -666,17 +768,26 @@ def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
     return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context)
 
 
-def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> subprocess.Popen:
-    """A node process: its settings as ROS parameters on the command line, the plan on its stdin
-    (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
-    args = []
-    for name, value in dict(settings, role=role, plan_file=PLAN_ON_STDIN).items():
+def node_arguments(ns: str, role: str, settings: dict) -> list[str]:
+    """`--ros-args` of a node process: its name, namespace and settings as `-p name:=value`."""
+    args = ["--ros-args", "-r", f"__node:={role}", "-r", f"__ns:={ns}"]
+    for name, value in dict(settings, role=role).items():
         if value == "" or value is None:
             continue
         text = ("true" if value else "false") if isinstance(value, bool) else str(value)
         args += ["-p", f"{name}:={text}"]
-    cmd = [sys.executable, "-m", "windtwin_ros.node", "--ros-args", "-r", f"__node:={role}", "-r", f"__ns:={ns}",
-           *args]
+    return args
+
+
+def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> subprocess.Popen:
+    """A node process: its settings as ROS parameters on the command line, the plan on its stdin
+    (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
+    cmd = [sys.executable, "-m", "windtwin_ros.node", *node_arguments(ns, role, dict(settings, plan_file=PLAN_ON_STDIN))]
+    return _start(cmd, plan_bytes, env, role)
+
+
+def _start(cmd: list[str], stdin_bytes: bytes, env: dict, what: str) -> subprocess.Popen:
+    """A child process of the bring-up, fed `stdin_bytes` on its standard input."""
     env = dict(env, WINDTWIN_PARENT_PID=str(os.getpid()))
     # no preexec_fn: subprocess can then start the child with vfork, several times faster than a
     # fork of this process; the child ties its life to ours itself (node.die_with_parent)
@@ -686,13 +797,23 @@ def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> 
 
     def feed():
         try:
-            proc.stdin.write(plan_bytes)
+            proc.stdin.write(stdin_bytes)
             proc.stdin.close()
         except (BrokenPipeError, OSError):
             pass  # the child died first; the supervisor reports it
 
-    threading.Thread(target=feed, name=f"plan to {role}", daemon=True).start()
+    threading.Thread(target=feed, name=f"plan to {what}", daemon=True).start()
     return proc
+
+
+TURBINE_PROCESS = "turbine"  # name of a turbine's process in messages: node /wt3/turbine exited ...
+
+
+def _spawn_turbine(ns: str, nodes: dict[str, dict], plan_bytes: bytes, env: dict) -> subprocess.Popen:
+    """The process of one turbine (`windtwin_ros.turbine_process`): its nodes' settings as a line of
+    JSON, then the plan, on its stdin."""
+    header = json.dumps({"namespace": ns, "nodes": nodes}).encode() + b"\n"
+    return _start([sys.executable, "-m", "windtwin_ros.turbine_process"], header + plan_bytes, env, ns)
 
 
 def _stop_children(children: dict[str, subprocess.Popen]) -> None:
