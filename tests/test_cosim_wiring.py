@@ -80,13 +80,15 @@ def test_monolithic_order_comes_from_the_declared_feedthrough(twin):
     # state-only outputs first; then wind and the controller, the BEM, and the units it feeds
     assert mono.sequence.index("aero") < mono.sequence.index("rotor")
     assert mono.sequence.index("controller") < mono.sequence.index("aero")
-    assert mono.continuous == ["rotor", "drivetrain", "tower"]
+    # the aero unit has states with dynamic inflow on (the default since issue 10): the
+    # induced velocities of every station
+    assert mono.continuous == ["aero", "rotor", "drivetrain", "tower"]
     assert len(mono.x0) == sum(len(static.units[n].state_names) for n in mono.continuous)
     # at the trimmed start every derivative but the two angle integrators is zero to round-off of
     # the terms it balances (aerodynamic torque ~1e6 N m, momenta ~1e7 kg m^2/s)
     dx = mono.rhs(0.0, mono.x0)
     angles = [i for i, name in enumerate(static.units["drivetrain"].state_names) if "angle" in name]
-    offset = len(static.units["rotor"].state_names)
+    offset = mono.slices["drivetrain"].start
     keep = np.ones(len(dx), bool)
     keep[[offset + i for i in angles]] = False
     assert np.max(np.abs(dx[keep])) < 1e-2

@@ -5,6 +5,10 @@ Each case rebuilds its configuration the way the baseline script did (the config
 embedded default, the recorded overrides merged in, no bag from the config), runs it with
 `windtwin.cosim.runs.simulate` and compares the 'twin' digest (the six twin topics and
 /clock). A change of any payload byte fails the case.
+
+Main's aero unit was quasi-steady; dynamic inflow is on by default since issue 10 (docs/aero.md),
+which changes the default's bytes by design. Every case therefore runs with
+`aero: {dynamic_inflow: off}` added (`QUASI_STEADY`), the configuration main's bytes belong to.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((REPO / "tests" / "data" / "main_digests.json").read_text())["short"]
 TWIN_TOPICS = ["/wt1/" + t for t in ("wind/inflow", "aero/loads", "rotor/state", "drivetrain/state",
                                      "tower/state", "control/command")] + ["/clock"]
+QUASI_STEADY = {"aero": {"dynamic_inflow": "off"}}   # main's aero model (module docstring)
 CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s",
          "discon_8ms_3s", "elements5_step_3s"]
 
@@ -42,6 +47,7 @@ def _config(case: dict) -> dict:
     path = case.get("config_file")
     cfg = load_config(REPO / path if path else None).to_dict()
     _merge(cfg, case["overrides"])
+    _merge(cfg, QUASI_STEADY)
     cfg["outputs"]["bag"] = None
     return load_config(cfg)
 

@@ -36,6 +36,15 @@ def test_file_mapping_and_none_load_the_same_configuration(tmp_path):
         from_file.duration_s = 1.0
 
 
+def test_aero_models_default_to_dynamic_inflow_and_a_steady_polar():
+    """Issue 10: Oye's dynamic inflow on by default, unsteady airfoil aerodynamics an option."""
+    default = load_config(None)
+    assert (default.aero.dynamic_inflow, default.aero.unsteady_airfoil) == ("oye", "off")
+    chosen = load_config({"aero": {"dynamic_inflow": "off", "unsteady_airfoil": "hgm"}})
+    assert chosen.aero.to_dict() == {"dynamic_inflow": "off", "unsteady_airfoil": "hgm"}
+    assert load_config({"aero": {"unsteady_airfoil": "hgm"}}).aero.dynamic_inflow == "oye"
+
+
 def test_a_mapping_is_laid_over_the_defaults_by_type():
     same_type = load_config({"wind": {"speed": 9.0}})
     assert same_type.wind.type == "ntm" and same_type.wind.get("seed") == 1 and same_type.wind.get("speed") == 9.0
@@ -150,6 +159,7 @@ def test_a_node_gets_the_configuration_through_ros_parameters_unchanged(tmp_path
 @pytest.mark.parametrize("data, key, value", [
     ({"duraton_s": 5}, "duraton_s", 5),
     ({"initial": {"trimm": True}}, "initial.trimm", True),
+    ({"aero": {"dynamic_inflw": "off"}}, "aero.dynamic_inflw", "off"),
     ({"outputs": {"bags": "x.mcap"}}, "outputs.bags", "x.mcap"),
     ({"wind": {"type": "steady", "speed": 8, "seed": 2}}, "wind.seed", 2),
     ({"controller": {"type": "static", "generator_torque": 1.0}}, "controller.generator_torque", 1.0),
@@ -180,6 +190,10 @@ def test_unknown_keys_name_the_dotted_key_and_the_file(tmp_path, data, key, valu
     ({"controller": {"type": "static", "pitch_deg": "x"}}, "controller.pitch_deg"),
     ({"controller": {"type": "fixed", "generator_torque": -1.0}}, "controller.generator_torque"),
     ({"initial": {"trim": "yes"}}, "initial.trim"),
+    ({"aero": {"dynamic_inflow": "pitt-peters"}}, "aero.dynamic_inflow"),
+    ({"aero": {"dynamic_inflow": False}}, "aero.dynamic_inflow"),
+    ({"aero": {"unsteady_airfoil": "beddoes"}}, "aero.unsteady_airfoil"),
+    ({"aero": "oye"}, "aero"),
     ({"outputs": {"plots": 3}}, "outputs.plots"),
     ({"turbines": 0}, "turbines"),
     ({"turbines": [{"namespace": "/a"}, {"namespace": "a/"}]}, "turbines"),

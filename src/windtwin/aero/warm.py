@@ -51,7 +51,7 @@ import numpy as np
 
 from windtwin.aero.cold import first_quadrant
 from windtwin.aero.kernel import (ZERO_VELOCITY, BEMResult, KernelTerms, OperatingPoint, StationArgs,
-                                  finite_scalar)
+                                  StationFlow, finite_scalar)
 from windtwin.errors import InputError
 
 if TYPE_CHECKING:
@@ -98,9 +98,17 @@ class WarmBEM:
     def solve_point(self, op: OperatingPoint, args: StationArgs | None = None) -> BEMResult:
         """As `ColdSolver.solve_point`, warm-started from the previous call."""
         kernel = self.kernel
-        self.stats["calls"] += 1
         with np.errstate(all="ignore"):
             args = kernel.inflow(op) if args is None else args
+            return kernel.rotor_result(op, args, self.solve_flow(args))
+
+    def solve_flow(self, args: StationArgs) -> StationFlow:
+        """The quasi-steady flow at every station of `args` (`StationKernel.stations_at_phi`
+        at the converged roots), warm-started from the previous call; `solve_point` without
+        the loads, for a caller that only needs the inductions (dynamic inflow)."""
+        kernel = self.kernel
+        self.stats["calls"] += 1
+        with np.errstate(all="ignore"):
             slope = None
             if self._phi is None:
                 phi, conv, bracketed = self.cold.inflow_angle(args)
@@ -110,7 +118,7 @@ class WarmBEM:
                 self.stats["warm_calls"] += 1
                 phi, conv, bracketed, terms, segment, slope = self._warm(args)
             self._remember(args, phi, conv & bracketed, terms, segment, slope)
-            return kernel.rotor_result(op, args, kernel.stations_at_phi(args, phi, terms, conv, bracketed))
+            return kernel.stations_at_phi(args, phi, terms, conv, bracketed)
 
     def _remember(self, args: StationArgs, phi, ok, t: KernelTerms, segment, slope) -> None:
         """Keep phi, the pieces and the predictor gains dphi/dVx, dphi/dVy, dphi/dtheta."""

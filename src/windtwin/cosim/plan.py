@@ -216,6 +216,18 @@ def trim_plant(plant: Plant, wind_speed: float):
     )
 
 
+def aero_spec(config, n_elements: int, rho: float, start: dict) -> dict:
+    """The aero unit's spec: the models of `config.aero` and, with states, their values at rest
+    at the start (computed here once, so every process builds the same states)."""
+    from windtwin.cosim.subsystems import AeroUnit
+
+    spec = {"turbine": config.turbine, "n_elements": n_elements, "rho": rho, "initial_inputs": start,
+            "dynamic_inflow": config.aero.dynamic_inflow, "unsteady_airfoil": config.aero.unsteady_airfoil}
+    if spec["dynamic_inflow"] == "off" and spec["unsteady_airfoil"] == "off":
+        return dict(spec, states=None)
+    return AeroUnit(**spec).spec()
+
+
 def make_plan(config=None) -> Plan:
     """The plan of one turbine's twin (anything `windtwin.cosim.config.load_config` takes)."""
     from windtwin.cosim import subsystems as units
@@ -249,8 +261,7 @@ def make_plan(config=None) -> Plan:
     specs = {
         "wind": wind.spec(),
         "controller": {"controller": plant.controller, "initial": initial},
-        "aero": {"turbine": config.turbine, "n_elements": ne, "rho": float(turbine.air_density),
-                 "initial_inputs": aero_start},
+        "aero": aero_spec(config, ne, float(turbine.air_density), aero_start),
         "rotor": rotor.spec(),
         "drivetrain": drive.spec(),
         "tower": tower.spec(),

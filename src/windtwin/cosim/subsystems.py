@@ -2,8 +2,9 @@
 
 Each wraps one core model in the `Subsystem` shape (`windtwin.cosim.subsystem`). The
 structural units are linear bond graphs (`windtwin.models`) stepped exactly by zero-order hold;
-the aero unit is the quasi-steady BEM (`windtwin.aero`), so it has no state and its outputs
-follow the inputs it last held; the controller is the discrete baseline controller
+the aero unit is the warm-started BEM (`windtwin.aero`) whose states, when the run asks for
+them, are Oye's dynamic inflow and an unsteady airfoil model (`windtwin.aero.unsteady`);
+without them it has no state and its outputs follow the inputs it last held; the controller is the discrete baseline controller
 (`windtwin.control`) or one of the other controller types (`windtwin.cosim.controllers`).
 
 A unit is built from its spec (`from_spec`): plain numbers, strings and arrays that
@@ -190,11 +191,18 @@ class ControllerUnit(Subsystem):
 
 
 class AeroUnit(Subsystem):
-    """Quasi-steady BEM: element forces, rotor torque and thrust from the held inputs.
+    """BEM aerodynamics: element forces, rotor torque and thrust from the held inputs.
+
+    dynamic_inflow "oye" (Oye's model as AeroDyn's DBEMT) or "off" (quasi-steady), and
+    unsteady_airfoil "off" or "hgm" (`windtwin.aero.unsteady`): with either on, the unit has
+    states (the induced velocities and the airfoil states of every blade station), which
+    `do_step` advances with the inputs held; with both off it has none and its outputs follow
+    the inputs it last held.
 
     spec: turbine (preset name or file path), n_elements, rho (None: the turbine's air
-    density) and the inputs of the first evaluation (the trimmed start), which also warms the
-    warm-started solver so that every process builds the same solver state.
+    density), the inputs of the first evaluation (the trimmed start), which also warms the
+    warm-started solver so that every process builds the same solver state, the two model
+    names and the states (None: at rest at the first evaluation's inputs).
     """
 
     name = "aero"
@@ -202,8 +210,10 @@ class AeroUnit(Subsystem):
                    "rotor_torque": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
                    "thrust": ("wind_speed", "rotor_speed", "pitch", "element_velocity")}
 
-    def __init__(self, turbine: str, n_elements: int, rho: float | None = None, initial_inputs: dict | None = None):
+    def __init__(self, turbine: str, n_elements: int, rho: float | None = None, initial_inputs: dict | None = None,
+                 dynamic_inflow: str = "off", unsteady_airfoil: str = "off", states=None):
         from windtwin.aero import BEM
+        from windtwin.aero.unsteady import UnsteadyBEM
         from windtwin.turbine import load
 
         self.turbine_ref, self.n_elements, self.rho = str(turbine), int(n_elements), rho
@@ -223,51 +233,74 @@ class AeroUnit(Subsystem):
             Port("rotor_torque", "effort", "N m", 1, "aerodynamic torque on the LSS"),
             Port("thrust", "signal", "N", 1, "rotor thrust"),
         )
+        self.models = {"dynamic_inflow": dynamic_inflow, "unsteady_airfoil": unsteady_airfoil}
         # warm-started from the previous step: a deterministic function of the call sequence
-        self.solver = self.bem.warm_solver()
-        self._continuous_solver = None
+        self.dynamics = UnsteadyBEM(self.bem, **self.models)
+        self.solver = self.dynamics.solver
+        self.state_names = self.dynamics.state_names()
+        self._continuous = None
         self.initial_inputs = {k: np.asarray(v, dtype=float) for k, v in (initial_inputs or {}).items()}
         self._y: dict[str, np.ndarray] = {}
         if self.initial_inputs:
-            self.evaluate(self.initial_inputs)
+            self._y = self._pack(self.dynamics.start(self._operating_point(self.initial_inputs)))
+        if states is not None:
+            self.dynamics.set_state_vector(states)
+            if self.initial_inputs:
+                self._y = self._pack(self.dynamics.loads(self._operating_point(self.initial_inputs)))
 
     def spec(self) -> dict:
+        states = self.dynamics.state_vector() if self.state_names else None
         return {"turbine": self.turbine_ref, "n_elements": self.n_elements, "rho": self.rho,
-                "initial_inputs": self.initial_inputs}
+                "initial_inputs": self.initial_inputs, **self.models, "states": states}
 
     def parameters(self):
         t = self.bem.turbine
         return {"air_density": self.rho, "n_blades": self.n_blades, "n_elements": self.n_elements,
-                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius)}
+                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius), **self.models}
 
-    def _loads(self, solver, u) -> dict[str, np.ndarray]:
+    def _operating_point(self, u):
         v = np.asarray(u["element_velocity"], dtype=float).reshape(self.n_blades, self.n_elements)
-        res = solver.solve(float(u["wind_speed"][0]), float(u["rotor_speed"][0]), float(u["pitch"][0]),
-                           v_struct=v, rho=self.rho)
+        return self.bem.kernel.operating_point(float(u["wind_speed"][0]), float(u["rotor_speed"][0]),
+                                               float(u["pitch"][0]), v_struct=v, rho=self.rho)
+
+    @staticmethod
+    def _pack(res) -> dict[str, np.ndarray]:
         return {
             "element_force": np.asarray(res.element_force, dtype=float).ravel().copy(),
             "rotor_torque": _a(res.torque),
             "thrust": _a(res.thrust),
         }
 
-    def evaluate(self, u) -> dict[str, np.ndarray]:
-        self._y = self._loads(self.solver, u)
-        return self._y
-
     def outputs(self):
         return {k: v.copy() for k, v in self._y.items()}
 
+    def state(self):
+        return self.dynamics.state_vector()
+
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self.evaluate(u)
+        self._y = self._pack(self.dynamics.step(self._operating_point(u), h_ns * NS))
+
+    # -- the continuous form, with its own warm solver: the reference must not share the twin's
+    def _reference(self):
+        if self._continuous is None:
+            from windtwin.aero.unsteady import UnsteadyBEM
+
+            self._continuous = UnsteadyBEM(self.bem, **self.models)
+        return self._continuous
+
+    def derivatives(self, t, x, u):
+        if not self.state_names:
+            return np.zeros(0)
+        ref = self._reference()
+        return ref.derivatives(self._operating_point(u), ref.states_of(x))
 
     def output_at(self, t, x, u):
         if u is None:
             return {}
-        # its own warm solver, started cold: the reference must not share the twin's solver state
-        if self._continuous_solver is None:
-            self._continuous_solver = self.bem.warm_solver()
-        return self._loads(self._continuous_solver, u)
+        ref = self._reference()
+        states = ref.states_of(x) if self.state_names else None
+        return self._pack(ref.loads(self._operating_point(u), states))
 
 
 class _LinearSubsystem(Subsystem):

@@ -18,8 +18,8 @@ import yaml
 
 from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, frozen, integer, namespace, number,
                                           plain, rate, section, setting, step_ns_from_rate)
-from windtwin.cosim.config.sections import (ControllerSection, InitialSection, OutputsSection, WindSection,
-                                            turbine_name)
+from windtwin.cosim.config.sections import (AeroSection, ControllerSection, InitialSection, OutputsSection,
+                                            WindSection, turbine_name)
 from windtwin.errors import InputError
 
 # The embedded default wind: IEC 61400-1 normal turbulence (Kaimal) near rated.
@@ -51,6 +51,7 @@ class RunConfig(Section):
     namespace: str = setting("/wt1", namespace)
     wind: WindSection = setting(DEFAULT_WIND, section(WindSection))
     controller: ControllerSection = setting(ControllerSection(), section(ControllerSection))
+    aero: AeroSection = setting(AeroSection(), section(AeroSection))
     initial: InitialSection = setting(InitialSection(), section(InitialSection))
     outputs: OutputsSection = setting(OutputsSection(), section(OutputsSection))
     turbines: tuple[RunConfig, ...] = ()

@@ -1,4 +1,4 @@
-"""The sections of a run configuration: `wind`, `controller`, `initial`, `outputs`.
+"""The sections of a run configuration: `wind`, `controller`, `aero`, `initial`, `outputs`.
 
 Each is a frozen dataclass that owns its keys and their checks. A new key is one field with
 its default and check (`setting(default, check)`); a new section is one such class plus one
@@ -87,6 +87,29 @@ class ControllerSection(Section):
     def unknown_key_expected(cls, data: Mapping, allowed: tuple[str, ...]) -> str:
         others = ", ".join(allowed[1:]) or "no other key"
         return f"{others} (for type {data.get('type', 'baseline')})"
+
+
+def _model(kind: str):
+    """The check of an aero model name (the names live with the models, `windtwin.aero.unsteady`)."""
+    def check(value, key, source):
+        from windtwin.aero import unsteady
+
+        models = {"dynamic_inflow": unsteady.DYNAMIC_INFLOW_MODELS,
+                  "unsteady_airfoil": unsteady.UNSTEADY_AIRFOIL_MODELS}[kind]
+        if value not in models:
+            raise source.error(key, value, f"one of {', '.join(models)}")
+        return value
+    return check
+
+
+@dataclass(frozen=True)
+class AeroSection(Section):
+    """`aero:` the aerodynamic states of the aero unit (docs/aero.md): Oye's dynamic inflow
+    (`oye`, AeroDyn's DBEMT; `off`: quasi-steady BEM) and unsteady airfoil aerodynamics
+    (`off`, or `hgm`: the Hansen-Gaunaa-Madsen 4-state model, AeroDyn's UA_Mod 4)."""
+
+    dynamic_inflow: str = setting("oye", _model("dynamic_inflow"))
+    unsteady_airfoil: str = setting("off", _model("unsteady_airfoil"))
 
 
 @dataclass(frozen=True)

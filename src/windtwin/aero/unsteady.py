@@ -1,0 +1,193 @@
+"""The BEM with aerodynamic states, for a caller that steps in time (the twin's aero unit).
+
+`UnsteadyBEM(bem, dynamic_inflow="oye" | "off", unsteady_airfoil="off" | "hgm")` couples, per
+blade station:
+
+- the quasi-steady solve (`WarmBEM`, warm-started from the previous call): the inductions the
+  wake would settle to at the held inputs, with the static polars (as AeroDyn's BEMT, which
+  solves its induction without unsteady airfoil aerodynamics);
+- `oye`: Oye's dynamic inflow (`aero.dynamic_inflow`, AeroDyn's DBEMT): the induced
+  velocities follow the quasi-steady ones through two lags, and the flow the loads are computed
+  from is the velocity triangle at the filtered inductions (`StationKernel.stations_at_induction`);
+  a station where the factors are unbounded (Vx or Vy ~ 0) or leave AeroDyn's bounds takes the
+  quasi-steady flow (counted in `stats["quasi_steady_stations"]`);
+- `hgm`: the Hansen-Gaunaa-Madsen unsteady airfoil model (`aero.unsteady_airfoil`, AeroDyn's
+  UA_Mod 4), driven by the angle of attack and relative speed of that flow, replacing its
+  static lift and drag.
+
+One step of the twin (`step(op, h)`, inputs held from t to t + h as FMI's doStep): the
+quasi-steady solve at the inputs; the inflow states advanced over h; the flow at the new
+inflow states; the airfoil states advanced over h with that flow's alpha and W; the loads at
+the new states and the same inputs (what the unit publishes at t + h). The continuous form
+(`derivatives`, `loads`) is the same model as an ODE, for the monolithic reference. With both
+models off the object is the warm-started quasi-steady BEM and `step` is `WarmBEM.solve_point`.
+
+Deterministic: the result is a function of the construction, the start and the sequence of
+calls; `state_vector()` / `set_state_vector()` carry the states between processes.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from windtwin.aero.dynamic_inflow import InflowState, OyeInflow
+from windtwin.aero.kernel import BEMResult, OperatingPoint, StationArgs, StationFlow
+from windtwin.aero.unsteady_airfoil import UA_MODELS, HGMAirfoil
+from windtwin.errors import InputError
+
+DYNAMIC_INFLOW_MODELS = ("oye", "off")
+UNSTEADY_AIRFOIL_MODELS = ("off",) + UA_MODELS
+INFLOW_STATE_NAMES = ("w_reduced_axial", "w_reduced_tangential", "w_axial", "w_tangential")
+AIRFOIL_STATE_NAMES = ("ua_x1", "ua_x2", "ua_x3", "ua_x4")
+
+
+class AeroStates(NamedTuple):
+    inflow: InflowState | None
+    airfoil: np.ndarray | None      # (4, n_blades * n_stations)
+
+
+def check_model(field: str, value, models: tuple[str, ...]) -> str:
+    if value not in models:
+        raise InputError(field, value, f"one of {', '.join(models)}")
+    return value
+
+
+def with_coefficients(flow: StationFlow, cl, cd) -> StationFlow:
+    """The flow with other lift and drag coefficients (and their normal and tangential parts)."""
+    s, c = np.sin(flow.phi), np.cos(flow.phi)
+    return flow._replace(cl=cl, cd=cd, cn=cl * c + cd * s, ct=cl * s - cd * c)
+
+
+class UnsteadyBEM:
+    """The BEM of `bem` with dynamic inflow and unsteady airfoil states (module docstring)."""
+
+    def __init__(self, bem, dynamic_inflow: str = "oye", unsteady_airfoil: str = "off"):
+        self.dynamic_inflow = check_model("dynamic_inflow", dynamic_inflow, DYNAMIC_INFLOW_MODELS)
+        self.unsteady_airfoil = check_model("unsteady_airfoil", unsteady_airfoil, UNSTEADY_AIRFOIL_MODELS)
+        self.bem = bem
+        self.kernel = bem.kernel
+        self.shape = (bem.n_blades, bem.n_stations)
+        self.solver = bem.warm_solver()
+        self.inflow = OyeInflow(bem.rotor) if dynamic_inflow == "oye" else None
+        stations = np.tile(np.arange(bem.n_stations), bem.n_blades)    # flat, blade-major
+        self.airfoil = HGMAirfoil(bem.polars, stations, bem.kernel.chord) if unsteady_airfoil != "off" else None
+        self.states = AeroStates(None, None)
+        self.stats = {"steps": 0, "quasi_steady_stations": 0}
+
+    # -- the states as numbers --------------------------------------------------------------
+    @property
+    def n_states(self) -> int:
+        return (self.inflow.n_states if self.inflow else 0) + (self.airfoil.n_states if self.airfoil else 0)
+
+    def state_names(self) -> tuple[str, ...]:
+        """One name per entry of `state_vector()`: blade{b}.station{s}.<state>, 1-based."""
+        B, S = self.shape
+        per_station = [f"blade{b}.station{s}" for b in range(1, B + 1) for s in range(1, S + 1)]
+        groups = (INFLOW_STATE_NAMES if self.inflow else ()) + (AIRFOIL_STATE_NAMES if self.airfoil else ())
+        return tuple(f"{where}.{name}" for name in groups for where in per_station)
+
+    def state_vector(self, states: AeroStates | None = None) -> np.ndarray:
+        states = self.states if states is None else states
+        parts = []
+        if self.inflow:
+            parts.append(states.inflow.vector())
+        if self.airfoil:
+            parts.append(states.airfoil.ravel())
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def states_of(self, x) -> AeroStates:
+        """The states of a vector laid out as `state_vector()`."""
+        x = np.asarray(x, float)
+        if x.shape != (self.n_states,):
+            raise InputError("states", f"shape {x.shape}", f"({self.n_states},), the unit's states")
+        n_in = self.inflow.n_states if self.inflow else 0
+        inflow = self.inflow.from_vector(x[:n_in]) if self.inflow else None
+        airfoil = x[n_in:].reshape(4, -1).copy() if self.airfoil else None
+        return AeroStates(inflow, airfoil)
+
+    def set_state_vector(self, x) -> None:
+        self.states = self.states_of(x)
+
+    # -- stepping ---------------------------------------------------------------------------
+    def start(self, op: OperatingPoint) -> BEMResult:
+        """Solve at op and put every state at rest there; the loads."""
+        if not (self.inflow or self.airfoil):
+            return self.solver.solve_point(op)
+        args = self.kernel.inflow(op)
+        qs = self.solver.solve_flow(args)
+        inflow = self.inflow.steady(self._quasi_steady(args, qs)) if self.inflow else None
+        airfoil = None
+        if self.airfoil:
+            airfoil = self.airfoil.steady(qs.phi - args.theta, qs.cl)
+        self.states = AeroStates(inflow, airfoil)
+        return self._result(op, args, self.states, lambda: qs)
+
+    def step(self, op: OperatingPoint, h: float) -> BEMResult:
+        """Advance the states over h with op held; the loads at the new states (module docstring)."""
+        self.stats["steps"] += 1
+        if not (self.inflow or self.airfoil):
+            return self.solver.solve_point(op)
+        args = self.kernel.inflow(op)
+        qs = self.solver.solve_flow(args)
+        inflow = self.states.inflow
+        if self.inflow:
+            w_qs = self._quasi_steady(args, qs)
+            tau1 = self.inflow.time_constant(qs.a.reshape(self.shape), args.vx)
+            inflow = self.inflow.step(inflow, w_qs, tau1, h)
+            _, _, regular = self.inflow.factors(inflow, args.vx, args.vy)
+            inflow = self.inflow.reset(inflow, w_qs, ~regular)
+        flow = self._static_flow(args, inflow, lambda: qs)
+        airfoil = self.states.airfoil
+        if self.airfoil:
+            airfoil = self.airfoil.step(airfoil, flow.phi - args.theta, flow.W, flow.cl, h)
+        self.states = AeroStates(inflow, airfoil)
+        return self._result(op, args, self.states, lambda: qs, flow)
+
+    def loads(self, op: OperatingPoint, states: AeroStates | None = None) -> BEMResult:
+        """The loads at op and the states (default: the present ones), no state changes; the
+        quasi-steady solve runs only where a station needs it."""
+        states = self.states if states is None else states
+        if not (self.inflow or self.airfoil):
+            return self.solver.solve_point(op)
+        args = self.kernel.inflow(op)
+        return self._result(op, args, states, lambda: self.solver.solve_flow(args))
+
+    def derivatives(self, op: OperatingPoint, states: AeroStates) -> np.ndarray:
+        """d(state_vector)/dt at op and the states (the continuous form)."""
+        args = self.kernel.inflow(op)
+        qs = self.solver.solve_flow(args)
+        parts = []
+        if self.inflow:
+            tau1 = self.inflow.time_constant(qs.a.reshape(self.shape), args.vx)
+            parts.append(self.inflow.derivatives(states.inflow, self._quasi_steady(args, qs), tau1).vector())
+        if self.airfoil:
+            flow = self._static_flow(args, states.inflow, lambda: qs)
+            parts.append(self.airfoil.derivatives(states.airfoil, flow.phi - args.theta, flow.W).ravel())
+        return np.concatenate(parts)
+
+    # -- the flow ---------------------------------------------------------------------------
+    def _quasi_steady(self, args: StationArgs, qs: StationFlow) -> np.ndarray:
+        return self.inflow.quasi_steady(args.vx, args.vy, qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
+
+    def _static_flow(self, args: StationArgs, inflow: InflowState | None, quasi_steady) -> StationFlow:
+        """The flow with the static polars: at the filtered inductions (the quasi-steady flow
+        where they do not hold), or the quasi-steady flow without dynamic inflow."""
+        if not self.inflow:
+            return quasi_steady()
+        a, ap, regular = self.inflow.factors(inflow, args.vx, args.vy)
+        flow = self.kernel.stations_at_induction(args, a, ap)
+        if regular.all():
+            return flow
+        irregular = ~regular.ravel()
+        self.stats["quasi_steady_stations"] += int(irregular.sum())
+        qs = quasi_steady()
+        return StationFlow(*(np.where(irregular, q, f) for f, q in zip(flow, qs)))
+
+    def _result(self, op, args, states: AeroStates, quasi_steady, flow: StationFlow | None = None) -> BEMResult:
+        flow = self._static_flow(args, states.inflow, quasi_steady) if flow is None else flow
+        if self.airfoil:
+            cl, cd = self.airfoil.coefficients(states.airfoil, flow.phi - args.theta, flow.W, flow.cl, flow.cd)
+            flow = with_coefficients(flow, cl, cd)
+        return self.kernel.rotor_result(op, args, flow)
