@@ -1,6 +1,6 @@
 """Dynamic inflow against OpenFAST v5.0.0 (issue 10): the NREL 5-MW after a wind step 8 -> 10 m/s.
 
-Reference: `/work/shared/reference/openfast-nrel5mw/step_8_10_baseline_vs.tsv` (README there:
+Reference: `tests/data/openfast_nrel5mw/step_8_10_baseline_vs.tsv` (SOURCE.md there:
 AeroDyn with DBEMT_Mod 2, Oye's time constants; ServoDyn's variable-speed torque law with the
 baseline constants, pitch held at 0; start at 9.149 rpm, windtwin's 8 m/s trim). The twin runs
 offline on the same wind file (`step_8_10.hh`) from its trimmed start, with the `static`
@@ -20,7 +20,7 @@ import pytest
 from windtwin.cosim.config import load_config
 from windtwin.cosim.runs import simulate
 
-REFERENCE = Path("/work/shared/reference/openfast-nrel5mw")
+REFERENCE = Path(__file__).parent / "data" / "openfast_nrel5mw"
 STEP_AT = 50.0     # s, the wind file's step
 pytestmark = pytest.mark.skipif(not (REFERENCE / "step_8_10_baseline_vs.tsv").is_file(),
                                 reason="OpenFAST reference runs not on this machine")

@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((REPO / "tests" / "data" / "main_digests.json").read_text())["short"]
 TWIN_TOPICS = ["/wt1/" + t for t in ("wind/inflow", "aero/loads", "rotor/state", "drivetrain/state",
                                      "tower/state", "control/command")] + ["/clock"]
-QUASI_STEADY = {"aero": {"dynamic_inflow": "off"}}   # main's aero model (module docstring)
+QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}   # main's aero model (module docstring)
 CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s",
          "discon_8ms_3s", "elements5_step_3s"]
 

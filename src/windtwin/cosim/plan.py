@@ -216,13 +216,31 @@ def trim_plant(plant: Plant, wind_speed: float):
     )
 
 
+def inflow_spec(config) -> dict:
+    """The aero unit's inflow options (`windtwin.aero.inflow`): `aero.inflow` (default per_blade,
+    rotor_effective for the `paper` turbine), `wind.shear_exponent`, `aero.tower_potential`
+    (default: on where the turbine gives its tower's diameter) and the wind section when it is a
+    TurbSim full field, which the unit samples at every station."""
+    from windtwin.turbine import load
+
+    inflow = config.aero.inflow or ("rotor_effective" if config.turbine == "paper" else "per_blade")
+    tower = config.aero.tower_potential
+    if tower is None:
+        tower = inflow == "per_blade" and load(config.turbine).tower.diameter is not None
+    wind = config.wind.to_dict()
+    full_field = wind.get("type") == "file" and wind.get("format") == "bts"
+    return {"inflow": inflow, "shear_exponent": float(config.wind.get("shear_exponent", 0.0)),
+            "tower_potential": bool(tower), "wind": wind if full_field and inflow == "per_blade" else None}
+
+
 def aero_spec(config, n_elements: int, rho: float, start: dict) -> dict:
     """The aero unit's spec: the models of `config.aero` and, with states, their values at rest
     at the start (computed here once, so every process builds the same states)."""
     from windtwin.cosim.subsystems import AeroUnit
 
     spec = {"turbine": config.turbine, "n_elements": n_elements, "rho": rho, "initial_inputs": start,
-            "dynamic_inflow": config.aero.dynamic_inflow, "unsteady_airfoil": config.aero.unsteady_airfoil}
+            "dynamic_inflow": config.aero.dynamic_inflow, "unsteady_airfoil": config.aero.unsteady_airfoil,
+            **inflow_spec(config)}
     if spec["dynamic_inflow"] == "off" and spec["unsteady_airfoil"] == "off":
         return dict(spec, states=None)
     return AeroUnit(**spec).spec()
@@ -248,7 +266,7 @@ def make_plan(config=None) -> Plan:
     op = None
     u0 = float(wind.wind.speed(0.0))
     aero_start = {"wind_speed": np.array([u0]), "rotor_speed": np.zeros(1), "pitch": np.zeros(1),
-                  "element_velocity": np.zeros(nb * ne)}
+                  "element_velocity": np.zeros(nb * ne), "rotor_angle": np.zeros(1)}
     initial = None
     if config.initial.trim:
         op = trim_plant(plant, u0)

@@ -199,20 +199,29 @@ class AeroUnit(Subsystem):
     `do_step` advances with the inputs held; with both off it has none and its outputs follow
     the inputs it last held.
 
+    inflow "per_blade" (each blade at its own azimuth from `rotor_angle`, with the power-law
+    shear `shear_exponent`, the tower's potential flow when `tower_potential`, and a TurbSim
+    field sampled at every station when `wind` is a bts file) or "rotor_effective" (the
+    paper's uniform wind, the blades held at their start azimuths): `windtwin.aero.inflow`.
+
     spec: turbine (preset name or file path), n_elements, rho (None: the turbine's air
     density), the inputs of the first evaluation (the trimmed start), which also warms the
     warm-started solver so that every process builds the same solver state, the two model
-    names and the states (None: at rest at the first evaluation's inputs).
+    names, the states (None: at rest at the first evaluation's inputs), the inflow model, the
+    shear exponent, tower_potential and the wind section when it is a full field (else None).
     """
 
     name = "aero"
-    feedthrough = {"element_force": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
-                   "rotor_torque": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
-                   "thrust": ("wind_speed", "rotor_speed", "pitch", "element_velocity")}
+    _INPUTS = ("wind_speed", "rotor_speed", "pitch", "element_velocity", "rotor_angle")
+    feedthrough = {"element_force": _INPUTS, "element_force_ip": _INPUTS, "rotor_torque": _INPUTS,
+                   "thrust": _INPUTS}
 
     def __init__(self, turbine: str, n_elements: int, rho: float | None = None, initial_inputs: dict | None = None,
-                 dynamic_inflow: str = "off", unsteady_airfoil: str = "off", states=None):
+                 dynamic_inflow: str = "off", unsteady_airfoil: str = "off", states=None,
+                 inflow: str = "rotor_effective", shear_exponent: float = 0.0, tower_potential: bool = False,
+                 wind: dict | None = None):
         from windtwin.aero import BEM
+        from windtwin.aero.inflow import StationInflow
         from windtwin.aero.unsteady import UnsteadyBEM
         from windtwin.turbine import load
 
@@ -223,17 +232,25 @@ class AeroUnit(Subsystem):
             self.rho = float(self.bem.turbine.air_density)
         ne = self.n_blades * self.n_elements
         self.input_ports = (
-            Port("wind_speed", "signal", "m/s", 1, "rotor-effective wind speed"),
+            Port("wind_speed", "signal", "m/s", 1, "rotor-effective (hub-height) wind speed"),
             Port("rotor_speed", "flow", "rad/s", 1, "rotor (LSS) speed"),
             Port("pitch", "signal", "rad", 1, "collective pitch"),
             Port("element_velocity", "flow", "m/s", ne, "out-of-plane velocity of each blade element"),
+            Port("rotor_angle", "signal", "rad", 1, "azimuth of blade 1 (0 = up)"),
         )
         self.output_ports = (
             Port("element_force", "effort", "N", ne, "aerodynamic out-of-plane force on each blade element"),
+            Port("element_force_ip", "signal", "N", ne,
+                 "aerodynamic in-plane force on each blade element, in the direction of rotation"),
             Port("rotor_torque", "effort", "N m", 1, "aerodynamic torque on the LSS"),
             Port("thrust", "signal", "N", 1, "rotor thrust"),
         )
         self.models = {"dynamic_inflow": dynamic_inflow, "unsteady_airfoil": unsteady_airfoil}
+        self.inflow_options = {"inflow": str(inflow), "shear_exponent": float(shear_exponent),
+                               "tower_potential": bool(tower_potential),
+                               "wind": None if wind is None else dict(wind)}
+        self.station_inflow = StationInflow(self.bem.rotor, inflow, shear_exponent, _full_field(wind, self.bem),
+                                            tower_potential)
         # warm-started from the previous step: a deterministic function of the call sequence
         self.dynamics = UnsteadyBEM(self.bem, **self.models)
         self.solver = self.dynamics.solver
@@ -242,31 +259,36 @@ class AeroUnit(Subsystem):
         self.initial_inputs = {k: np.asarray(v, dtype=float) for k, v in (initial_inputs or {}).items()}
         self._y: dict[str, np.ndarray] = {}
         if self.initial_inputs:
-            self._y = self._pack(self.dynamics.start(self._operating_point(self.initial_inputs)))
+            self._y = self._pack(self.dynamics.start(self._operating_point(self.initial_inputs, 0.0)))
         if states is not None:
             self.dynamics.set_state_vector(states)
             if self.initial_inputs:
-                self._y = self._pack(self.dynamics.loads(self._operating_point(self.initial_inputs)))
+                self._y = self._pack(self.dynamics.loads(self._operating_point(self.initial_inputs, 0.0)))
 
     def spec(self) -> dict:
         states = self.dynamics.state_vector() if self.state_names else None
         return {"turbine": self.turbine_ref, "n_elements": self.n_elements, "rho": self.rho,
-                "initial_inputs": self.initial_inputs, **self.models, "states": states}
+                "initial_inputs": self.initial_inputs, **self.models, "states": states, **self.inflow_options}
 
     def parameters(self):
         t = self.bem.turbine
+        options = {k: v for k, v in self.inflow_options.items() if k != "wind"}
         return {"air_density": self.rho, "n_blades": self.n_blades, "n_elements": self.n_elements,
-                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius), **self.models}
+                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius), **self.models, **options}
 
-    def _operating_point(self, u):
+    def _operating_point(self, u, t: float):
         v = np.asarray(u["element_velocity"], dtype=float).reshape(self.n_blades, self.n_elements)
-        return self.bem.kernel.operating_point(float(u["wind_speed"][0]), float(u["rotor_speed"][0]),
-                                               float(u["pitch"][0]), v_struct=v, rho=self.rho)
+        angle = float(np.asarray(u.get("rotor_angle", 0.0), dtype=float).ravel()[0])
+        inflow = self.station_inflow
+        wind = inflow.wind(t, float(u["wind_speed"][0]), angle)
+        return self.bem.kernel.operating_point(wind, float(u["rotor_speed"][0]), float(u["pitch"][0]),
+                                               v_struct=v, rho=self.rho, azimuth=inflow.azimuth(angle))
 
     @staticmethod
     def _pack(res) -> dict[str, np.ndarray]:
         return {
             "element_force": np.asarray(res.element_force, dtype=float).ravel().copy(),
+            "element_force_ip": np.asarray(res.element_inplane_force, dtype=float).ravel().copy(),
             "rotor_torque": _a(res.torque),
             "thrust": _a(res.thrust),
         }
@@ -279,7 +301,7 @@ class AeroUnit(Subsystem):
 
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self._y = self._pack(self.dynamics.step(self._operating_point(u), h_ns * NS))
+        self._y = self._pack(self.dynamics.step(self._operating_point(u, t_ns * NS), h_ns * NS))
 
     # -- the continuous form, with its own warm solver: the reference must not share the twin's
     def _reference(self):
@@ -293,14 +315,24 @@ class AeroUnit(Subsystem):
         if not self.state_names:
             return np.zeros(0)
         ref = self._reference()
-        return ref.derivatives(self._operating_point(u), ref.states_of(x))
+        return ref.derivatives(self._operating_point(u, t), ref.states_of(x))
 
     def output_at(self, t, x, u):
         if u is None:
             return {}
         ref = self._reference()
         states = ref.states_of(x) if self.state_names else None
-        return self._pack(ref.loads(self._operating_point(u), states))
+        return self._pack(ref.loads(self._operating_point(u, t), states))
+
+
+def _full_field(wind: dict | None, bem):
+    """The TurbSim field of a `wind: {type: file, format: bts}` section, else None."""
+    if not wind or wind.get("type") != "file" or wind.get("format") != "bts":
+        return None
+    from windtwin.wind.config import field_from_config
+
+    turbine = bem.turbine
+    return field_from_config(wind, float(turbine.hub_height), 2.0 * float(turbine.tip_radius))
 
 
 class _LinearSubsystem(Subsystem):

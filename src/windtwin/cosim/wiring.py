@@ -294,6 +294,7 @@ class Wiring:
 
 # -- the twin's table ---------------------------------------------------------------------------
 ELEMENTS = "blade{b}_elem{i}"
+ELEMENTS_IP = "blade{b}_elem{i}_ip"    # in-plane entries of the elements (aero/loads)
 ROOTS = "blade{b}_root"
 UNITS = "windtwin.cosim.subsystems"
 
@@ -317,6 +318,7 @@ TWIN_WIRING = Wiring(
         )),
         Topic("aero/loads", JOINT_STATE, "aero", entries=(
             Entries(ELEMENTS, effort="element_force"),
+            Entries(ELEMENTS_IP, effort="element_force_ip"),
             Entries("rotor_torque", effort="rotor_torque"),
             Entries("thrust", effort="thrust"),
         )),
@@ -340,6 +342,7 @@ TWIN_WIRING = Wiring(
         Connection(("drivetrain", "rotor_speed"), ("aero", "rotor_speed")),
         Connection(("controller", "pitch"), ("aero", "pitch")),
         Connection(("rotor", "element_velocity"), ("aero", "element_velocity")),
+        Connection(("drivetrain", "rotor_angle"), ("aero", "rotor_angle")),
         Connection(("aero", "element_force"), ("rotor", "element_force")),
         Connection(("tower", "top_velocity"), ("rotor", "hub_velocity")),
         Connection(("aero", "rotor_torque"), ("drivetrain", "aero_torque")),

@@ -75,12 +75,15 @@ class Tower:
 
     height: elevation above the tower base (m), increasing from 0 to the tower height;
     mass (kg/m), fa_stiffness: fore-aft EI (N m^2), damping_ratio of the first fore-aft mode.
+    diameter (m, at each height; None: not given): the outer diameter, for the tower's
+    potential-flow influence on the rotor's inflow (`windtwin.aero.inflow`).
     """
 
     height: np.ndarray
     mass: np.ndarray
     fa_stiffness: np.ndarray
     damping_ratio: float
+    diameter: np.ndarray | None = None
 
 
 @dataclass

@@ -64,6 +64,21 @@ def read_discon(path: Path) -> dict[str, float]:
     return values
 
 
+def _tower_diameter(aero: FastFile, elevations: np.ndarray) -> np.ndarray | None:
+    """AeroDyn 15's tower diameters (TwrElev, TwrDiam; "Tower Influence and Aerodynamics")
+    interpolated linearly at the given elevations (m), or None when the deck has no tower nodes."""
+    try:
+        n_nodes = aero.int("NumTwrNds", start=0)
+    except InputError:
+        return None
+    if n_nodes < 2:
+        return None
+    rows, _ = aero.table("NumTwrNds", 2, start=0, header="TwrElev")   # TwrElev, TwrDiam first
+    if rows.shape[0] != n_nodes:
+        raise InputError("NumTwrNds", rows.shape[0], f"{n_nodes} rows", where=str(aero.path))
+    return np.interp(elevations, rows[:, 0], rows[:, 1])
+
+
 def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: float = 3.0,
                     rated_wind: float = 0.0, cut_out: float = 25.0,
                     rated_power: float | None = None) -> Turbine:
@@ -120,11 +135,13 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
     adj_tmass = tower_file.float("AdjTwMa", start=0)
     adj_fa = tower_file.float("AdjFASt", start=0)
     tcols = _columns(tower_file, "TMassDen", n_tw, "NTwInpSt")
+    tower_height = _need(tcols, "HtFract", tower_file) * (tower_top - tower_base)
     tower = Tower(
-        height=_need(tcols, "HtFract", tower_file) * (tower_top - tower_base),
+        height=tower_height,
         mass=_need(tcols, "TMassDen", tower_file) * adj_tmass,
         fa_stiffness=_need(tcols, "TwFAStif", tower_file) * adj_fa,
         damping_ratio=tower_damping,
+        diameter=_tower_diameter(aero, tower_height + tower_base),
     )
 
     # aerodynamics (AeroDyn 15 main + blade file + AirfoilInfo polars)

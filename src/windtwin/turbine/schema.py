@@ -57,6 +57,7 @@ FIELDS: dict[str, Field] = {
     "tower.mass": Field("kg/m", "array", ">0", "mass per unit length"),
     "tower.fa_stiffness": Field("N m^2", "array", ">0", "fore-aft EI"),
     "tower.damping_ratio": Field("-", "float", "0..1", "1st fore-aft mode damping, fraction of critical"),
+    "tower.diameter": Field("m", "array", ">0", "outer diameter at each height (tower potential flow)", False),
     "drivetrain.gearbox_ratio": Field("-", "float", ">0", "gearbox ratio n_g (1: direct drive)"),
     "drivetrain.generator_inertia": Field("kg m^2", "float", ">0", "generator inertia about the HSS (J_g)"),
     "drivetrain.hub_inertia": Field("kg m^2", "float", ">=0", "hub inertia about the shaft"),
@@ -228,6 +229,9 @@ def validate(data, where: str = "") -> None:
     if len(span) < 2:
         raise InputError("blade_structure.span", span, "at least 2 stations", where)
     height = data["tower"]["height"]
+    if "diameter" in data["tower"] and len(data["tower"]["diameter"]) != len(height):
+        raise InputError("tower.diameter", f"{len(data['tower']['diameter'])} values",
+                         f"{len(height)} values, as many as tower.height", where)
     if height[0] != 0 or len(height) < 2:
         raise InputError("tower.height", height[:3], "at least 2 stations starting at 0 (the base)", where)
 

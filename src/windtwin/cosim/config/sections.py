@@ -95,22 +95,37 @@ def _model(kind: str):
     def check(value, key, source):
         from windtwin.aero import unsteady
 
+        from windtwin.aero.inflow import INFLOW_MODELS
+
         models = {"dynamic_inflow": unsteady.DYNAMIC_INFLOW_MODELS,
-                  "unsteady_airfoil": unsteady.UNSTEADY_AIRFOIL_MODELS}[kind]
+                  "unsteady_airfoil": unsteady.UNSTEADY_AIRFOIL_MODELS, "inflow": INFLOW_MODELS}[kind]
         if value not in models:
             raise source.error(key, value, f"one of {', '.join(models)}")
         return value
     return check
 
 
+def _model_or_none(kind: str):
+    model = _model(kind)
+    return lambda value, key, source: None if value is None else model(value, key, source)
+
+
+def _flag_or_none(value, key, source):
+    return None if value is None else flag(value, key, source)
+
+
 @dataclass(frozen=True)
 class AeroSection(Section):
     """`aero:` the aerodynamic states of the aero unit (docs/aero.md): Oye's dynamic inflow
     (`oye`, AeroDyn's DBEMT; `off`: quasi-steady BEM) and unsteady airfoil aerodynamics
-    (`off`, or `hgm`: the Hansen-Gaunaa-Madsen 4-state model, AeroDyn's UA_Mod 4)."""
+    (`off`, or `hgm`: the Hansen-Gaunaa-Madsen 4-state model, AeroDyn's UA_Mod 4); the inflow
+    (`per_blade`: each blade at its azimuth with shear, tilt skew, tower potential flow and
+    full fields; `rotor_effective`: the paper's uniform wind) and `tower_potential`."""
 
     dynamic_inflow: str = setting("oye", _model("dynamic_inflow"))
     unsteady_airfoil: str = setting("off", _model("unsteady_airfoil"))
+    inflow: str | None = setting(None, _model_or_none("inflow"))       # None: per_blade (paper turbine: rotor_effective)
+    tower_potential: bool | None = setting(None, _flag_or_none)  # None: on where the turbine gives tower.diameter
 
 
 @dataclass(frozen=True)
