@@ -24,7 +24,7 @@ def test_the_plan_carries_the_states_and_a_node_builds_the_same_unit(plan):
     assert len(here.state_names) == len(spec["states"]) == 8 * 3 * here.bem.n_stations
     assert np.array_equal(here.state(), spec["states"]) and np.array_equal(there.state(), here.state())
     u = {"wind_speed": np.array([9.0]), "rotor_speed": np.array([1.0]), "pitch": np.array([0.0]),
-         "element_velocity": np.linspace(0.0, 0.2, 9)}
+         "element_velocity": np.linspace(0.0, 0.2, 9), "rotor_angle": np.array([0.3])}
     for k in range(20):
         for unit in (here, there):
             unit.do_step(k * 10_000_000, 10_000_000, u)
@@ -48,6 +48,11 @@ def test_the_trimmed_start_is_at_rest(plan):
     assert "aero" in mono.continuous
     dx = mono.rhs(0.0, mono.x0)[mono.slices["aero"]]
     assert np.max(np.abs(dx)) < 1e-6
-    force = twin.units["aero"].outputs()["element_force"]
+    aero = twin.units["aero"]
+    force = aero.outputs()["element_force"]
+    # the quasi-steady loads at the unit's own first inflow (per blade: tilt and tower at azimuth 0)
+    start = aero.bem.cold.solve_point(aero._operating_point(aero.initial_inputs, 0.0))
+    assert np.allclose(force, np.asarray(start.element_force).ravel(), rtol=1e-7)
+    # which is the trim's rotor-effective flow but for the tower's potential flow
     trimmed = np.asarray(twin.trim.bem.element_force).ravel()
-    assert np.allclose(force, trimmed, rtol=1e-7)
+    assert np.allclose(force, trimmed, rtol=0.05) and not np.allclose(force, trimmed, rtol=1e-4)

@@ -75,7 +75,10 @@ def test_a_table_with_a_wrong_port_is_refused(twin):
 def test_monolithic_order_comes_from_the_declared_feedthrough(twin):
     from windtwin.cosim.monolithic import MonolithicTwin
 
-    static = cached_plan({"duration_s": 1.0, "controller": {"type": "static"}}).twin()
+    # the rotor-effective inflow: with per-blade inflow the loads vary over the revolution (the
+    # tower's potential flow), so the trimmed start is not a rest point of the drivetrain
+    static = cached_plan({"duration_s": 1.0, "controller": {"type": "static"},
+                          "aero": {"inflow": "rotor_effective"}}).twin()
     mono = MonolithicTwin(static)
     # state-only outputs first; then wind and the controller, the BEM, and the units it feeds
     assert mono.sequence.index("aero") < mono.sequence.index("rotor")

@@ -41,7 +41,8 @@ def test_aero_models_default_to_dynamic_inflow_and_a_steady_polar():
     default = load_config(None)
     assert (default.aero.dynamic_inflow, default.aero.unsteady_airfoil) == ("oye", "off")
     chosen = load_config({"aero": {"dynamic_inflow": "off", "unsteady_airfoil": "hgm"}})
-    assert chosen.aero.to_dict() == {"dynamic_inflow": "off", "unsteady_airfoil": "hgm"}
+    assert chosen.aero.to_dict() == {"dynamic_inflow": "off", "unsteady_airfoil": "hgm", "inflow": None,
+                                     "tower_potential": None}
     assert load_config({"aero": {"unsteady_airfoil": "hgm"}}).aero.dynamic_inflow == "oye"
 
 

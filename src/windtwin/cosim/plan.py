@@ -216,17 +216,21 @@ def trim_plant(plant: Plant, wind_speed: float):
     )
 
 
+PAPER_TURBINE = "paper"   # the `name` of the paper preset's turbine (a copy of its file keeps it)
+
+
 def inflow_spec(config) -> dict:
     """The aero unit's inflow options (`windtwin.aero.inflow`): `aero.inflow` (default per_blade,
-    rotor_effective for the `paper` turbine), `wind.shear_exponent`, `aero.tower_potential`
+    rotor_effective for the paper's turbine, named `paper`), `wind.shear_exponent`, `aero.tower_potential`
     (default: on where the turbine gives its tower's diameter) and the wind section when it is a
     TurbSim full field, which the unit samples at every station."""
     from windtwin.turbine import load
 
-    inflow = config.aero.inflow or ("rotor_effective" if config.turbine == "paper" else "per_blade")
+    turbine = load(config.turbine)
+    inflow = config.aero.inflow or ("rotor_effective" if turbine.name == PAPER_TURBINE else "per_blade")
     tower = config.aero.tower_potential
     if tower is None:
-        tower = inflow == "per_blade" and load(config.turbine).tower.diameter is not None
+        tower = inflow == "per_blade" and turbine.tower.diameter is not None
     wind = config.wind.to_dict()
     full_field = wind.get("type") == "file" and wind.get("format") == "bts"
     return {"inflow": inflow, "shear_exponent": float(config.wind.get("shear_exponent", 0.0)),

@@ -72,9 +72,10 @@ class ToyController(Subsystem):
 class ToyAero(Subsystem):
     name = "aero"
     input_ports = _ports({"wind_speed": ("signal", "m/s", 1), "rotor_speed": ("flow", "rad/s", 1),
-                          "pitch": ("signal", "rad", 1), "element_velocity": ("flow", "m/s", N)})
-    output_ports = _ports({"element_force": ("effort", "N", N), "rotor_torque": ("effort", "N m", 1),
-                           "thrust": ("signal", "N", 1)})
+                          "pitch": ("signal", "rad", 1), "element_velocity": ("flow", "m/s", N),
+                          "rotor_angle": ("signal", "rad", 1)})
+    output_ports = _ports({"element_force": ("effort", "N", N), "element_force_ip": ("signal", "N", N),
+                           "rotor_torque": ("effort", "N m", 1), "thrust": ("signal", "N", 1)})
 
     def __init__(self, nan_at_ns: int = -1):
         self.nan_at_ns = nan_at_ns
@@ -87,7 +88,8 @@ class ToyAero(Subsystem):
         torque = 2.0 * 1.0e3 * (self.u["wind_speed"][0] ** 2) / 64.0
         if 0 <= self.nan_at_ns <= self.t_ns:
             torque = float("nan")
-        return {"element_force": force, "rotor_torque": _a(torque), "thrust": _a(force.sum())}
+        return {"element_force": force, "element_force_ip": 0.1 * force, "rotor_torque": _a(torque),
+                "thrust": _a(force.sum())}
 
     def do_step(self, t_ns, h_ns, u):
         self.u = {k: np.array(v, dtype=float) for k, v in u.items()}
