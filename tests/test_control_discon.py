@@ -95,3 +95,22 @@ def test_bad_discon_in_and_missing_library_are_input_errors(tmp_path):
         DisconController(tmp_path / "libnothing.so", DISCON_IN)
     with pytest.raises(InputError, match="discon_in_path"):
         DisconController(LIB, tmp_path / "missing.IN")
+
+
+def test_the_twin_passes_the_hub_wind_and_the_azimuth_to_the_library():
+    """Issue 10: the controller unit fills record 27 (hub wind speed) from the wind node and
+    record 60 (azimuth) from the drivetrain's rotor angle, as ServoDyn does."""
+    from windtwin.cosim.master import Master
+    from windtwin.cosim.plan import make_plan
+
+    twin = make_plan({"duration_s": 0.5, "controller": {"type": "discon"},
+                      "wind": {"type": "steady", "speed": 8.0}}).twin()
+    master = Master(twin)
+    master.run(20)
+    swap = twin.units["controller"].controller.swap()
+    assert swap[26] == pytest.approx(8.0)                                  # record 27
+    # record 60 is the azimuth the unit held for its last step: the angle one step before the end
+    angle = twin.units["drivetrain"].outputs()["rotor_angle"][0]
+    speed = twin.units["drivetrain"].outputs()["rotor_speed"][0]
+    assert swap[59] == pytest.approx(angle - speed * 0.01, rel=1e-3)
+    assert 0.0 < swap[59] < angle

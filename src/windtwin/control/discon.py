@@ -84,6 +84,7 @@ class DisconController:
     """A DISCON library as a controller with the BaselineController call shape."""
 
     is_static = False
+    reads_measurements = True    # the controller unit passes wind_speed (record 27) and azimuth (60)
 
     def __init__(self, lib_path: str | Path | None = None,
                  discon_in_path: str | Path | None = None, *, gearbox_ratio: float = 97.0,

@@ -130,7 +130,9 @@ class ControllerUnit(Subsystem):
     """
 
     name = "controller"
-    input_ports = (Port("generator_speed", "flow", "rad/s", 1, "HSS generator speed"),)
+    input_ports = (Port("generator_speed", "flow", "rad/s", 1, "HSS generator speed"),
+                   Port("wind_speed", "signal", "m/s", 1, "hub-height wind speed (a DISCON library's record 27)"),
+                   Port("rotor_angle", "signal", "rad", 1, "azimuth of blade 1 (a DISCON library's record 60)"))
     output_ports = (
         Port("pitch", "signal", "rad", 1, "collective blade pitch command"),
         Port("pitch_rate", "signal", "rad/s", 1, "pitch rate"),
@@ -176,7 +178,9 @@ class ControllerUnit(Subsystem):
         self.check_inputs(t_ns, u)
         speed = float(u["generator_speed"][0])
         previous = self.pitch
-        self.pitch, self.torque = self.controller.step((t_ns + h_ns) * NS, h_ns * NS, speed)
+        measured = {"wind_speed": float(u["wind_speed"][0]), "azimuth": float(u["rotor_angle"][0])} \
+            if getattr(self.controller, "reads_measurements", False) else {}
+        self.pitch, self.torque = self.controller.step((t_ns + h_ns) * NS, h_ns * NS, speed, **measured)
         self.pitch_rate = (self.pitch - previous) / (h_ns * NS)
         self.measured_speed = speed
 

@@ -338,6 +338,8 @@ TWIN_WIRING = Wiring(
     ),
     connections=(
         Connection(("drivetrain", "generator_speed"), ("controller", "generator_speed")),
+        Connection(("wind", "wind_speed"), ("controller", "wind_speed")),
+        Connection(("drivetrain", "rotor_angle"), ("controller", "rotor_angle")),
         Connection(("wind", "wind_speed"), ("aero", "wind_speed")),
         Connection(("drivetrain", "rotor_speed"), ("aero", "rotor_speed")),
         Connection(("controller", "pitch"), ("aero", "pitch")),

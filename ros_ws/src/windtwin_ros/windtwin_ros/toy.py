@@ -51,7 +51,8 @@ class ToyWind(Subsystem):
 
 class ToyController(Subsystem):
     name = "controller"
-    input_ports = _ports({"generator_speed": ("flow", "rad/s", 1)})
+    input_ports = _ports({"generator_speed": ("flow", "rad/s", 1), "wind_speed": ("signal", "m/s", 1),
+                          "rotor_angle": ("signal", "rad", 1)})
     output_ports = _ports({"pitch": ("signal", "rad", 1), "pitch_rate": ("signal", "rad/s", 1),
                            "generator_torque": ("effort", "N m", 1),
                            "measured_generator_speed": ("signal", "rad/s", 1),
