@@ -35,9 +35,12 @@ def test_waits_and_readers_follow_from_the_connections():
     assert w.waits("aero") == ("wind/inflow", "drivetrain/state", "control/command", "rotor/state")
     assert w.waits("rotor") == ("aero/loads", "tower/state")
     assert w.waits("tower") == ("rotor/state",)
-    # the wind reads nothing; it waits for the topic of the node it feeds so it cannot run ahead
-    assert w.inputs_of("wind") == () and w.waits("wind") == ("aero/loads",)
+    # the controller reads the hub wind and the azimuth too (a DISCON library's records 27, 60)
+    assert w.waits("controller") == ("drivetrain/state", "wind/inflow")
+    # the wind reads nothing; it waits for the topics of the nodes it feeds so it cannot run ahead
+    assert w.inputs_of("wind") == () and w.waits("wind") == ("control/command", "aero/loads")
     assert w.readers("aero/loads") == ("wind", "rotor", "drivetrain")
+    assert w.readers("control/command") == ("wind", "aero", "drivetrain")
 
 
 def test_each_bond_is_audited_once_by_its_effort_producer():
