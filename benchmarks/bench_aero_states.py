@@ -12,7 +12,9 @@ shared machine falls on all of them alike:
 - `+oye`: and Oye's dynamic inflow (the default run: per_blade, tower, oye, no shear);
 - `+hgm`: and the HGM unsteady airfoil model.
 
-Prints steps/s per round, the median, the ratio to `main` and the aero unit's time per step.
+Prints steps per CPU second of the process (time.process_time around the run, less sensitive
+to the other jobs of a shared machine than the wall clock) per round, the median, the ratio to
+`main`, and the aero unit's wall time per step as the master measures it.
 Run: .venv/bin/python benchmarks/bench_aero_states.py [--duration S] [--rounds N]
 """
 
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import time
 
 from windtwin.cosim.config import load_config
 from windtwin.cosim.master import Master
@@ -54,15 +57,16 @@ def main() -> None:
     for _ in range(args.rounds):
         for name, cfg in configs.items():
             twin = build_twin(cfg)
+            cpu = time.process_time()
             result = Master(twin).run(twin.n_steps)
-            rates[name].append(result.steps / result.wall_s)
+            rates[name].append(result.steps / (time.process_time() - cpu))
             aero_us[name].append(1e6 * result.share_s["aero"] / result.steps)
     base = statistics.median(rates["main"])
     print(f"embedded default, {args.duration:g} s simulated per run, {args.rounds} rounds alternating")
     for name in VARIANTS:
         med = statistics.median(rates[name])
-        print(f"{name:10s}: {med:7.0f} steps/s (rounds {', '.join(f'{r:.0f}' for r in rates[name])}), "
-              f"{med / base:5.2f} of main; aero {statistics.median(aero_us[name]):6.0f} us per step")
+        print(f"{name:10s}: {med:7.0f} steps per CPU s (rounds {', '.join(f'{r:.0f}' for r in rates[name])}), "
+              f"{med / base:5.2f} of main; aero {statistics.median(aero_us[name]):6.0f} us per step (wall)")
 
 
 if __name__ == "__main__":

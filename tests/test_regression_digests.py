@@ -8,27 +8,40 @@ embedded default, the recorded overrides merged in, no bag from the config), run
 
 Main's aero unit was quasi-steady; dynamic inflow is on by default since issue 10 (docs/aero.md),
 which changes the default's bytes by design. Every case therefore runs with
-`aero: {dynamic_inflow: off}` added (`QUASI_STEADY`), the configuration main's bytes belong to.
+`aero: {dynamic_inflow: off, inflow: rotor_effective}` added (`QUASI_STEADY`), the
+configuration main's bytes belong to.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from windtwin.bag.reader import payload_digest
 from windtwin.cosim.config import load_config
+from windtwin.cosim.plan import Plan
 from windtwin.cosim.runs import simulate
+from windtwin.cosim.wiring import ELEMENTS_IP, TWIN_WIRING
 
 REPO = Path(__file__).resolve().parents[1]
 DIGESTS = json.loads((REPO / "tests" / "data" / "main_digests.json").read_text())["short"]
 TWIN_TOPICS = ["/wt1/" + t for t in ("wind/inflow", "aero/loads", "rotor/state", "drivetrain/state",
                                      "tower/state", "control/command")] + ["/clock"]
+# aero/loads gained the in-plane element forces (`blade{b}_elem{i}_ip`) in issue 10, a layout
+# change of that topic: the runs here publish main's layout of it (the table without those
+# entries; nothing reads them), so every other byte is still compared with main's
+MAIN_LAYOUT = replace(TWIN_WIRING, topics=tuple(
+    replace(t, entries=tuple(e for e in t.entries if e.names != ELEMENTS_IP)) for t in TWIN_WIRING.topics))
 QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}   # main's aero model (module docstring)
-CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s",
-         "discon_8ms_3s", "elements5_step_3s"]
+# issue 10: the DISCON adapter passes the hub wind speed (record 27, 0 on main) and the azimuth
+# (record 60) to ROSCO, which changes the discon case's bytes by design (the lead regenerates it)
+CHANGED = {"discon_8ms_3s": "ROSCO now gets the hub wind speed (record 27) and the azimuth (record 60)"}
+CASES = [pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=CHANGED[name])) if name in CHANGED
+         else name for name in ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s",
+                                "paper_fixed_2s", "discon_8ms_3s", "elements5_step_3s"]]
 
 
 def _merge(base: dict, overrides: dict) -> None:
@@ -54,7 +67,8 @@ def _config(case: dict) -> dict:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
-def test_offline_bag_is_byte_identical_to_main(name, tmp_path):
+def test_offline_bag_is_byte_identical_to_main(name, tmp_path, monkeypatch):
+    monkeypatch.setattr(Plan, "wiring_table", lambda self: MAIN_LAYOUT)
     case = DIGESTS[name]
     bag = tmp_path / f"{name}.mcap"
     simulate(_config(case), bag)
