@@ -66,11 +66,13 @@ def tower_potential_flow(offset: object, diameter: object, inflow: object,
     """
     r = as_points(offset)
     v = as_points(inflow)
-    a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     radius = 0.5 * np.asarray(diameter, dtype=float)
     if np.any(~np.isfinite(radius)) or np.any(radius <= 0.0):
         raise InputError("tower diameter", diameter, "a diameter > 0 m")
+    if axis is VERTICAL:
+        return _vertical_tower_flow(r, v, radius)
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     normal_wind = v - _dot(v, a)[..., None] * a
     w = np.linalg.norm(normal_wind, axis=-1)
     e_x = normal_wind / np.where(w > 0.0, w, 1.0)[..., None]
@@ -89,3 +91,28 @@ def tower_potential_flow(offset: object, diameter: object, inflow: object,
     u = np.where(active, (y_bar**2 - x_bar**2) / r4, 0.0)
     v_lat = np.where(active, -2.0 * x_bar * y_bar / r4, 0.0)
     return w[..., None] * (u[..., None] * e_x + v_lat[..., None] * e_y)
+
+
+def _vertical_tower_flow(r: np.ndarray, v: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """`tower_potential_flow` for the default vertical axis a = (0, 0, 1), by components:
+    the wind normal to the axis is (v_x, v_y, 0), e_y = a x e_x = (-e_x,y, e_x,x, 0) (the same
+    expressions, a per-step aero call's cost without the general axis's products)."""
+    w = np.hypot(v[..., 0], v[..., 1])
+    safe_w = np.where(w > 0.0, w, 1.0)
+    ex, ey = v[..., 0] / safe_w, v[..., 1] / safe_w
+    z_bar = r[..., 2] / radius
+    taper = np.cos(0.5 * np.pi * np.minimum(np.abs(z_bar), 1.0))
+    scale = radius * np.where(taper > 0.0, taper, 1.0)
+    x_bar = (r[..., 0] * ex + r[..., 1] * ey) / scale
+    y_bar = (r[..., 1] * ex - r[..., 0] * ey) / scale
+    r2 = x_bar * x_bar + y_bar * y_bar
+    clearance = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2) - radius
+    active = ((w > 0.0) & (np.abs(z_bar) < 1.0) & (clearance > 2.0 * NEAR_CUTOFF * radius)
+              & (clearance <= 2.0 * FAR_CUTOFF * radius) & (r2 > 0.0))
+    r4 = np.where(active, r2, 1.0) ** 2
+    u = np.where(active, (y_bar * y_bar - x_bar * x_bar) / r4, 0.0) * w
+    v_lat = np.where(active, -2.0 * x_bar * y_bar / r4, 0.0) * w
+    out = np.zeros(np.broadcast_shapes(r.shape, v.shape))
+    out[..., 0] = u * ex - v_lat * ey
+    out[..., 1] = u * ey + v_lat * ex
+    return out
