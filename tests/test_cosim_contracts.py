@@ -89,7 +89,8 @@ class _Ports:
 
 
 OUTPUTS = {
-    "aero": {"element_force": np.arange(6.0), "rotor_torque": np.array([7.0]), "thrust": np.array([8.0])},
+    "aero": {"element_force": np.arange(6.0), "element_force_ip": np.arange(6.0) / 10.0,
+             "rotor_torque": np.array([7.0]), "thrust": np.array([8.0])},
     "rotor": {
         "element_position": np.linspace(0, 1, 6), "element_velocity": np.linspace(1, 2, 6),
         "element_load": np.arange(6.0), "root_force": np.array([1.0, 2.0, 3.5]),
@@ -107,8 +108,8 @@ OUTPUTS = {
     "wind": {"wind_speed": np.array([11.4])},
 }
 INPUT_SIZES = {
-    "wind": {}, "controller": {"generator_speed": 1},
-    "aero": {"wind_speed": 1, "rotor_speed": 1, "pitch": 1, "element_velocity": 6},
+    "wind": {}, "controller": {"generator_speed": 1, "wind_speed": 1, "rotor_angle": 1},
+    "aero": {"wind_speed": 1, "rotor_speed": 1, "pitch": 1, "element_velocity": 6, "rotor_angle": 1},
     "rotor": {"element_force": 6, "hub_velocity": 1}, "drivetrain": {"aero_torque": 1, "generator_torque": 1},
     "tower": {"top_force": 1},
 }
@@ -152,6 +153,10 @@ def test_codec_round_trip_through_cdr():
     assert u["aero"]["element_velocity"].tolist() == np.linspace(1, 2, 6).tolist()
     assert u["drivetrain"]["aero_torque"][0] == 7.0 and u["drivetrain"]["generator_torque"][0] == 4.1e4
     assert u["controller"]["generator_speed"][0] == 116.0
+    assert u["controller"]["wind_speed"][0] == 11.4 and u["controller"]["rotor_angle"][0] == 0.1
+    assert u["aero"]["rotor_angle"][0] == 0.1
+    assert aero["name"][6:12] == [f"blade{b}_elem{i}_ip" for b in (1, 2, 3) for i in (1, 2)]
+    assert aero["effort"][6:12] == (np.arange(6.0) / 10.0).tolist()
 
 
 def test_a_payload_of_another_layout_is_read_by_entry_name():
@@ -161,8 +166,10 @@ def test_a_payload_of_another_layout_is_read_by_entry_name():
     for key in ("name", "position", "velocity", "effort"):
         msg[key] = list(reversed(msg[key]))
     swapped = encode("sensor_msgs/msg/JointState", msg)
-    u = codec.inputs("controller", {"drivetrain/state": swapped})
-    assert u["generator_speed"][0] == 116.0
+    wind = codec.encode("wind", OUTPUTS["wind"], 0)
+    u = codec.inputs("controller", {"drivetrain/state": swapped, "wind/inflow": wind})
+    assert u["generator_speed"][0] == 116.0 and u["rotor_angle"][0] == 0.1
     msg["name"] = ["generator_x", "rotor"]
     with pytest.raises(InputError, match="generator"):
-        codec.inputs("controller", {"drivetrain/state": encode("sensor_msgs/msg/JointState", msg)})
+        codec.inputs("controller", {"drivetrain/state": encode("sensor_msgs/msg/JointState", msg),
+                                    "wind/inflow": wind})
