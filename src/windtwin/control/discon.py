@@ -14,6 +14,14 @@ type (0 = position), 14 shaft power (W), 15 electrical power (W), 20 generator s
 speed (m/s), 28 pitch control type (0 collective), 49 message buffer length, 50 length of
 accINFILE, 51 length of avcOUTNAME, 60 azimuth (rad), 61 number of blades, 129 size of the
 array. Records read back: 45 collective pitch demand (rad), 47 generator torque demand (N m).
+In the twin the controller unit gives the hub wind speed (27) from the wind node and the
+azimuth (60) from the drivetrain's rotor angle (the wiring table), as ServoDyn passes
+InflowWind's hub-height speed and ElastoDyn's azimuth. ROSCO's ReadAvrSWAP also reads 30-32
+(blade root out-of-plane moments, used by its IPC), 53 and 83 (tower-top fore-aft
+accelerations, used by its floating feedback and tower damper); the twin has no such outputs
+yet, so they stay 0, and the NREL-5MW DISCON.IN turns those modes off (IPC_ControlMode,
+Fl_Mode, TD_Mode 0). Its wind speed estimator (WE_Mode 2, extended Kalman filter) starts
+from record 27.
 
 A DISCON library keeps its state in static (SAVEd) variables and ROSCO refuses a second
 initialisation in one loaded image, so each DisconController loads its own copy of the
