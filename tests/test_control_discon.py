@@ -114,3 +114,20 @@ def test_the_twin_passes_the_hub_wind_and_the_azimuth_to_the_library():
     speed = twin.units["drivetrain"].outputs()["rotor_speed"][0]
     assert swap[59] == pytest.approx(angle - speed * 0.01, rel=1e-3)
     assert 0.0 < swap[59] < angle
+
+
+@pytest.mark.slow
+def test_with_the_hub_wind_the_rosco_rotor_holds_its_speed():
+    """Issue 10: from the 8 m/s trim (9.15 rpm) the twin with ROSCO fell to 5 rpm while record
+    27 was 0; OpenFAST + ROSCO from the same start stays within 8.85-9.40 rpm
+    (tests/data/openfast_nrel5mw/step_8_10_rosco.tsv, before the step)."""
+    import numpy as np
+
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.runs import simulate
+
+    config = load_config({"wind": {"type": "steady", "speed": 8.0}, "controller": {"type": "discon"},
+                          "duration_s": 20.0})
+    result, _ = simulate(config, None)
+    rpm = result.series("drivetrain", "rotor_speed") * 30.0 / np.pi
+    assert 8.85 < rpm.min() and rpm.max() < 9.40

@@ -20,8 +20,9 @@ InflowWind's hub-height speed and ElastoDyn's azimuth. ROSCO's ReadAvrSWAP also 
 (blade root out-of-plane moments, used by its IPC), 53 and 83 (tower-top fore-aft
 accelerations, used by its floating feedback and tower damper); the twin has no such outputs
 yet, so they stay 0, and the NREL-5MW DISCON.IN turns those modes off (IPC_ControlMode,
-Fl_Mode, TD_Mode 0). Its wind speed estimator (WE_Mode 2, extended Kalman filter) starts
-from record 27.
+Fl_Mode, TD_Mode 0). Record 27 matters: with 0 there (main before issue 10) the twin's rotor
+fell from 9.15 to 4.6 rpm at 8 m/s within 10 s; with the hub wind it stays at 9.12-9.18 rpm
+(OpenFAST + ROSCO from the same start: 8.85-9.40 rpm; tests/test_control_discon.py).
 
 A DISCON library keeps its state in static (SAVEd) variables and ROSCO refuses a second
 initialisation in one loaded image, so each DisconController loads its own copy of the
