@@ -35,9 +35,12 @@ def test_waits_and_readers_follow_from_the_connections():
     assert w.waits("aero") == ("wind/inflow", "drivetrain/state", "control/command", "rotor/state")
     assert w.waits("rotor") == ("aero/loads", "tower/state")
     assert w.waits("tower") == ("rotor/state",)
-    # the wind reads nothing; it waits for the topic of the node it feeds so it cannot run ahead
-    assert w.inputs_of("wind") == () and w.waits("wind") == ("aero/loads",)
+    # the controller reads the hub wind and the azimuth too (a DISCON library's records 27, 60)
+    assert w.waits("controller") == ("drivetrain/state", "wind/inflow")
+    # the wind reads nothing; it waits for the topics of the nodes it feeds so it cannot run ahead
+    assert w.inputs_of("wind") == () and w.waits("wind") == ("control/command", "aero/loads")
     assert w.readers("aero/loads") == ("wind", "rotor", "drivetrain")
+    assert w.readers("control/command") == ("wind", "aero", "drivetrain")
 
 
 def test_each_bond_is_audited_once_by_its_effort_producer():
@@ -75,18 +78,23 @@ def test_a_table_with_a_wrong_port_is_refused(twin):
 def test_monolithic_order_comes_from_the_declared_feedthrough(twin):
     from windtwin.cosim.monolithic import MonolithicTwin
 
-    static = cached_plan({"duration_s": 1.0, "controller": {"type": "static"}}).twin()
+    # the rotor-effective inflow: with per-blade inflow the loads vary over the revolution (the
+    # tower's potential flow), so the trimmed start is not a rest point of the drivetrain
+    static = cached_plan({"duration_s": 1.0, "controller": {"type": "static"},
+                          "aero": {"inflow": "rotor_effective"}}).twin()
     mono = MonolithicTwin(static)
     # state-only outputs first; then wind and the controller, the BEM, and the units it feeds
     assert mono.sequence.index("aero") < mono.sequence.index("rotor")
     assert mono.sequence.index("controller") < mono.sequence.index("aero")
-    assert mono.continuous == ["rotor", "drivetrain", "tower"]
+    # the aero unit has states with dynamic inflow on (the default since issue 10): the
+    # induced velocities of every station
+    assert mono.continuous == ["aero", "rotor", "drivetrain", "tower"]
     assert len(mono.x0) == sum(len(static.units[n].state_names) for n in mono.continuous)
     # at the trimmed start every derivative but the two angle integrators is zero to round-off of
     # the terms it balances (aerodynamic torque ~1e6 N m, momenta ~1e7 kg m^2/s)
     dx = mono.rhs(0.0, mono.x0)
     angles = [i for i, name in enumerate(static.units["drivetrain"].state_names) if "angle" in name]
-    offset = len(static.units["rotor"].state_names)
+    offset = mono.slices["drivetrain"].start
     keep = np.ones(len(dx), bool)
     keep[[offset + i for i in angles]] = False
     assert np.max(np.abs(dx[keep])) < 1e-2

@@ -2,8 +2,9 @@
 
 Each wraps one core model in the `Subsystem` shape (`windtwin.cosim.subsystem`). The
 structural units are linear bond graphs (`windtwin.models`) stepped exactly by zero-order hold;
-the aero unit is the quasi-steady BEM (`windtwin.aero`), so it has no state and its outputs
-follow the inputs it last held; the controller is the discrete baseline controller
+the aero unit is the warm-started BEM (`windtwin.aero`) whose states, when the run asks for
+them, are Oye's dynamic inflow and an unsteady airfoil model (`windtwin.aero.unsteady`);
+without them it has no state and its outputs follow the inputs it last held; the controller is the discrete baseline controller
 (`windtwin.control`) or one of the other controller types (`windtwin.cosim.controllers`).
 
 A unit is built from its spec (`from_spec`): plain numbers, strings and arrays that
@@ -129,7 +130,9 @@ class ControllerUnit(Subsystem):
     """
 
     name = "controller"
-    input_ports = (Port("generator_speed", "flow", "rad/s", 1, "HSS generator speed"),)
+    input_ports = (Port("generator_speed", "flow", "rad/s", 1, "HSS generator speed"),
+                   Port("wind_speed", "signal", "m/s", 1, "hub-height wind speed (a DISCON library's record 27)"),
+                   Port("rotor_angle", "signal", "rad", 1, "azimuth of blade 1 (a DISCON library's record 60)"))
     output_ports = (
         Port("pitch", "signal", "rad", 1, "collective blade pitch command"),
         Port("pitch_rate", "signal", "rad/s", 1, "pitch rate"),
@@ -175,7 +178,9 @@ class ControllerUnit(Subsystem):
         self.check_inputs(t_ns, u)
         speed = float(u["generator_speed"][0])
         previous = self.pitch
-        self.pitch, self.torque = self.controller.step((t_ns + h_ns) * NS, h_ns * NS, speed)
+        measured = {"wind_speed": float(u["wind_speed"][0]), "azimuth": float(u["rotor_angle"][0])} \
+            if getattr(self.controller, "reads_measurements", False) else {}
+        self.pitch, self.torque = self.controller.step((t_ns + h_ns) * NS, h_ns * NS, speed, **measured)
         self.pitch_rate = (self.pitch - previous) / (h_ns * NS)
         self.measured_speed = speed
 
@@ -190,20 +195,38 @@ class ControllerUnit(Subsystem):
 
 
 class AeroUnit(Subsystem):
-    """Quasi-steady BEM: element forces, rotor torque and thrust from the held inputs.
+    """BEM aerodynamics: element forces, rotor torque and thrust from the held inputs.
+
+    dynamic_inflow "oye" (Oye's model as AeroDyn's DBEMT) or "off" (quasi-steady), and
+    unsteady_airfoil "off" or "hgm" (`windtwin.aero.unsteady`): with either on, the unit has
+    states (the induced velocities and the airfoil states of every blade station), which
+    `do_step` advances with the inputs held; with both off it has none and its outputs follow
+    the inputs it last held.
+
+    inflow "per_blade" (each blade at its own azimuth from `rotor_angle`, with the power-law
+    shear `shear_exponent`, the tower's potential flow when `tower_potential`, and a TurbSim
+    field sampled at every station when `wind` is a bts file) or "rotor_effective" (the
+    paper's uniform wind, the blades held at their start azimuths): `windtwin.aero.inflow`.
 
     spec: turbine (preset name or file path), n_elements, rho (None: the turbine's air
-    density) and the inputs of the first evaluation (the trimmed start), which also warms the
-    warm-started solver so that every process builds the same solver state.
+    density), the inputs of the first evaluation (the trimmed start), which also warms the
+    warm-started solver so that every process builds the same solver state, the two model
+    names, the states (None: at rest at the first evaluation's inputs), the inflow model, the
+    shear exponent, tower_potential and the wind section when it is a full field (else None).
     """
 
     name = "aero"
-    feedthrough = {"element_force": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
-                   "rotor_torque": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
-                   "thrust": ("wind_speed", "rotor_speed", "pitch", "element_velocity")}
+    _INPUTS = ("wind_speed", "rotor_speed", "pitch", "element_velocity", "rotor_angle")
+    feedthrough = {"element_force": _INPUTS, "element_force_ip": _INPUTS, "rotor_torque": _INPUTS,
+                   "thrust": _INPUTS}
 
-    def __init__(self, turbine: str, n_elements: int, rho: float | None = None, initial_inputs: dict | None = None):
+    def __init__(self, turbine: str, n_elements: int, rho: float | None = None, initial_inputs: dict | None = None,
+                 dynamic_inflow: str = "off", unsteady_airfoil: str = "off", states=None,
+                 inflow: str = "rotor_effective", shear_exponent: float = 0.0, tower_potential: bool = False,
+                 wind: dict | None = None):
         from windtwin.aero import BEM
+        from windtwin.aero.inflow import StationInflow
+        from windtwin.aero.unsteady import UnsteadyBEM
         from windtwin.turbine import load
 
         self.turbine_ref, self.n_elements, self.rho = str(turbine), int(n_elements), rho
@@ -213,61 +236,107 @@ class AeroUnit(Subsystem):
             self.rho = float(self.bem.turbine.air_density)
         ne = self.n_blades * self.n_elements
         self.input_ports = (
-            Port("wind_speed", "signal", "m/s", 1, "rotor-effective wind speed"),
+            Port("wind_speed", "signal", "m/s", 1, "rotor-effective (hub-height) wind speed"),
             Port("rotor_speed", "flow", "rad/s", 1, "rotor (LSS) speed"),
             Port("pitch", "signal", "rad", 1, "collective pitch"),
             Port("element_velocity", "flow", "m/s", ne, "out-of-plane velocity of each blade element"),
+            Port("rotor_angle", "signal", "rad", 1, "azimuth of blade 1 (0 = up)"),
         )
         self.output_ports = (
             Port("element_force", "effort", "N", ne, "aerodynamic out-of-plane force on each blade element"),
+            Port("element_force_ip", "signal", "N", ne,
+                 "aerodynamic in-plane force on each blade element, in the direction of rotation"),
             Port("rotor_torque", "effort", "N m", 1, "aerodynamic torque on the LSS"),
             Port("thrust", "signal", "N", 1, "rotor thrust"),
         )
+        self.models = {"dynamic_inflow": dynamic_inflow, "unsteady_airfoil": unsteady_airfoil}
+        self.inflow_options = {"inflow": str(inflow), "shear_exponent": float(shear_exponent),
+                               "tower_potential": bool(tower_potential),
+                               "wind": None if wind is None else dict(wind)}
+        self.station_inflow = StationInflow(self.bem.rotor, inflow, shear_exponent, _full_field(wind, self.bem),
+                                            tower_potential)
         # warm-started from the previous step: a deterministic function of the call sequence
-        self.solver = self.bem.warm_solver()
-        self._continuous_solver = None
+        self.dynamics = UnsteadyBEM(self.bem, **self.models)
+        self.solver = self.dynamics.solver
+        self.state_names = self.dynamics.state_names()
+        self._continuous = None
         self.initial_inputs = {k: np.asarray(v, dtype=float) for k, v in (initial_inputs or {}).items()}
         self._y: dict[str, np.ndarray] = {}
         if self.initial_inputs:
-            self.evaluate(self.initial_inputs)
+            self._y = self._pack(self.dynamics.start(self._operating_point(self.initial_inputs, 0.0)))
+        if states is not None:
+            self.dynamics.set_state_vector(states)
+            if self.initial_inputs:
+                self._y = self._pack(self.dynamics.loads(self._operating_point(self.initial_inputs, 0.0)))
 
     def spec(self) -> dict:
+        states = self.dynamics.state_vector() if self.state_names else None
         return {"turbine": self.turbine_ref, "n_elements": self.n_elements, "rho": self.rho,
-                "initial_inputs": self.initial_inputs}
+                "initial_inputs": self.initial_inputs, **self.models, "states": states, **self.inflow_options}
 
     def parameters(self):
         t = self.bem.turbine
+        options = {k: v for k, v in self.inflow_options.items() if k != "wind"}
         return {"air_density": self.rho, "n_blades": self.n_blades, "n_elements": self.n_elements,
-                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius)}
+                "hub_radius": float(t.hub_radius), "tip_radius": float(t.tip_radius), **self.models, **options}
 
-    def _loads(self, solver, u) -> dict[str, np.ndarray]:
+    def _operating_point(self, u, t: float):
         v = np.asarray(u["element_velocity"], dtype=float).reshape(self.n_blades, self.n_elements)
-        res = solver.solve(float(u["wind_speed"][0]), float(u["rotor_speed"][0]), float(u["pitch"][0]),
-                           v_struct=v, rho=self.rho)
+        angle = float(np.asarray(u.get("rotor_angle", 0.0), dtype=float).ravel()[0])
+        inflow = self.station_inflow
+        wind = inflow.wind(t, float(u["wind_speed"][0]), angle)
+        return self.bem.kernel.operating_point(wind, float(u["rotor_speed"][0]), float(u["pitch"][0]),
+                                               v_struct=v, rho=self.rho, azimuth=inflow.azimuth(angle))
+
+    @staticmethod
+    def _pack(res) -> dict[str, np.ndarray]:
         return {
             "element_force": np.asarray(res.element_force, dtype=float).ravel().copy(),
+            "element_force_ip": np.asarray(res.element_inplane_force, dtype=float).ravel().copy(),
             "rotor_torque": _a(res.torque),
             "thrust": _a(res.thrust),
         }
 
-    def evaluate(self, u) -> dict[str, np.ndarray]:
-        self._y = self._loads(self.solver, u)
-        return self._y
-
     def outputs(self):
         return {k: v.copy() for k, v in self._y.items()}
 
+    def state(self):
+        return self.dynamics.state_vector()
+
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self.evaluate(u)
+        self._y = self._pack(self.dynamics.step(self._operating_point(u, t_ns * NS), h_ns * NS))
+
+    # -- the continuous form, with its own warm solver: the reference must not share the twin's
+    def _reference(self):
+        if self._continuous is None:
+            from windtwin.aero.unsteady import UnsteadyBEM
+
+            self._continuous = UnsteadyBEM(self.bem, **self.models)
+        return self._continuous
+
+    def derivatives(self, t, x, u):
+        if not self.state_names:
+            return np.zeros(0)
+        ref = self._reference()
+        return ref.derivatives(self._operating_point(u, t), ref.states_of(x))
 
     def output_at(self, t, x, u):
         if u is None:
             return {}
-        # its own warm solver, started cold: the reference must not share the twin's solver state
-        if self._continuous_solver is None:
-            self._continuous_solver = self.bem.warm_solver()
-        return self._loads(self._continuous_solver, u)
+        ref = self._reference()
+        states = ref.states_of(x) if self.state_names else None
+        return self._pack(ref.loads(self._operating_point(u, t), states))
+
+
+def _full_field(wind: dict | None, bem):
+    """The TurbSim field of a `wind: {type: file, format: bts}` section, else None."""
+    if not wind or wind.get("type") != "file" or wind.get("format") != "bts":
+        return None
+    from windtwin.wind.config import field_from_config
+
+    turbine = bem.turbine
+    return field_from_config(wind, float(turbine.hub_height), 2.0 * float(turbine.tip_radius))
 
 
 class _LinearSubsystem(Subsystem):

@@ -179,14 +179,16 @@ def _blade_structure(ed: FastFile, blade_length: float) -> tuple[BladeStructure,
     return structure, blade_file
 
 
-def _tower(ed: FastFile, tower_length: float) -> tuple[Tower, FastFile]:
+def _tower(ed: FastFile, aero: FastFile, tower_base: float, tower_top: float) -> tuple[Tower, FastFile]:
     tower_file = FastFile(ed.file_path("TwrFile", start=0))
     columns = _table(tower_file, "TMassDen", "NTwInpSt")
+    height = _need(columns, "HtFract", tower_file) * (tower_top - tower_base)
     tower = Tower(
-        height=_need(columns, "HtFract", tower_file) * tower_length,
+        height=height,
         mass=_need(columns, "TMassDen", tower_file) * tower_file.float("AdjTwMa", start=0),
         fa_stiffness=_need(columns, "TwFAStif", tower_file) * tower_file.float("AdjFASt", start=0),
         damping_ratio=tower_file.float("TwrFADmp(1)", start=0) / 100.0,
+        diameter=_tower_diameter(aero, height + tower_base),
     )
     return tower, tower_file
 
@@ -238,6 +240,19 @@ def _length(fast: FastFile, label: str, positive: bool = True) -> float:
     if positive and value <= 0:
         raise InputError(label, value, "a positive length (m)", where=fast.where(fast.cursor - 1))
     return value
+def _tower_diameter(aero: FastFile, elevations: np.ndarray) -> np.ndarray | None:
+    """AeroDyn 15's tower diameters (TwrElev, TwrDiam; "Tower Influence and Aerodynamics")
+    interpolated linearly at the given elevations (m), or None when the deck has no tower nodes."""
+    try:
+        n_nodes = aero.int("NumTwrNds", start=0)
+    except InputError:
+        return None
+    if n_nodes < 2:
+        return None
+    rows, _ = aero.table("NumTwrNds", 2, start=0, header="TwrElev")   # TwrElev, TwrDiam first
+    if rows.shape[0] != n_nodes:
+        raise InputError("NumTwrNds", rows.shape[0], f"{n_nodes} rows", where=str(aero.path))
+    return np.interp(elevations, rows[:, 0], rows[:, 1])
 
 
 def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: float = 3.0,
@@ -270,7 +285,7 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
     hub_height = tower_top + ed.float("Twr2Shft", start=0) + overhang * math.sin(tilt)
 
     blade, blade_file = _blade_structure(ed, tip_radius - hub_radius)
-    tower, tower_file = _tower(ed, tower_top - tower_base)
+    tower, tower_file = _tower(ed, aero, tower_base, tower_top)
     af_paths = _airfoil_paths(aero)
     airfoils = {}
     for path in af_paths:

@@ -17,8 +17,8 @@ from typing import Any, Iterable, Mapping
 from windtwin import bounds
 from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, bounded, frozen, namespace, plain, rate,
                                           section, setting, step_ns_from_rate)
-from windtwin.cosim.config.sections import (ControllerSection, InitialSection, OutputsSection, WindSection,
-                                            turbine_name)
+from windtwin.cosim.config.sections import (AeroSection, ControllerSection, InitialSection, OutputsSection,
+                                            WindSection, turbine_name)
 from windtwin.errors import InputError
 from windtwin.yamlio import load_yaml
 
@@ -54,6 +54,7 @@ class RunConfig(Section):
     namespace: str = setting("/wt1", namespace)
     wind: WindSection = setting(DEFAULT_WIND, section(WindSection))
     controller: ControllerSection = setting(ControllerSection(), section(ControllerSection))
+    aero: AeroSection = setting(AeroSection(), section(AeroSection))
     initial: InitialSection = setting(InitialSection(), section(InitialSection))
     outputs: OutputsSection = setting(OutputsSection(), section(OutputsSection))
     turbines: tuple[RunConfig, ...] = ()
