@@ -60,6 +60,13 @@ class BladeStructure:
     mass: mass per unit length (kg/m); flap_stiffness: EI flapwise (N m^2);
     edge_stiffness: EI edgewise (N m^2); damping_ratio: structural damping of the first flap
     mode as a fraction of critical.
+
+    Added for the assumed-modes structure (both optional, empty when not given):
+    mode_damping: damping ratio per mode, keys of BLADE_MODE_NAMES ("flap_1", "flap_2",
+    "edge_1"; ElastoDyn's BldFlDmp(1), BldFlDmp(2), BldEdDmp(1)); a missing key takes
+    damping_ratio. mode_shapes: ElastoDyn's mode-shape polynomial coefficients of x^2 .. x^6
+    (x = span / blade length, the five summing to 1) per mode, same keys (BldFl1Sh, BldFl2Sh,
+    BldEdgSh). A turbine whose mode_shapes are given is read as coming from an ElastoDyn deck.
     """
 
     span: np.ndarray
@@ -67,6 +74,12 @@ class BladeStructure:
     flap_stiffness: np.ndarray
     edge_stiffness: np.ndarray
     damping_ratio: float
+    mode_damping: dict[str, float] = field(default_factory=dict)
+    mode_shapes: dict[str, list[float]] = field(default_factory=dict)
+
+
+BLADE_MODE_NAMES = ("flap_1", "flap_2", "edge_1")
+TOWER_MODE_NAMES = ("fa_1", "fa_2", "ss_1", "ss_2")
 
 
 @dataclass
@@ -75,12 +88,20 @@ class Tower:
 
     height: elevation above the tower base (m), increasing from 0 to the tower height;
     mass (kg/m), fa_stiffness: fore-aft EI (N m^2), damping_ratio of the first fore-aft mode.
+
+    Added for the assumed-modes structure (optional): ss_stiffness: side-to-side EI (N m^2,
+    None: equal to fa_stiffness); mode_damping and mode_shapes as in BladeStructure, keys of
+    TOWER_MODE_NAMES ("fa_1", "fa_2", "ss_1", "ss_2"; ElastoDyn's TwrFADmp, TwrSSDmp,
+    TwFAM1Sh, TwFAM2Sh, TwSSM1Sh, TwSSM2Sh; x = height / tower height).
     """
 
     height: np.ndarray
     mass: np.ndarray
     fa_stiffness: np.ndarray
     damping_ratio: float
+    ss_stiffness: np.ndarray | None = None
+    mode_damping: dict[str, float] = field(default_factory=dict)
+    mode_shapes: dict[str, list[float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -134,6 +155,12 @@ class Turbine:
     published_frequencies: natural frequencies (Hz) published for this turbine, keyed as the
     reduction's `frequencies` (e.g. "tower_fa_1_full_rotor", "blade_flap_1"), with their
     source named in `source`.
+
+    Added for the assumed-modes structure (optional): nacelle_cm: nacelle centre of mass from
+    the tower top (m; downwind, lateral to the left looking downwind, up: ElastoDyn's NacCMxn,
+    NacCMyn, NacCMzn); apex_height: vertical distance from the tower top to the rotor apex (m;
+    ElastoDyn's Twr2Shft + OverHang sin(ShftTilt); 0: hub_height minus the tower height, a tower
+    standing on the ground).
     """
 
     name: str
@@ -156,3 +183,5 @@ class Turbine:
     source: str = ""
     yaw_bearing_mass: float = 0.0
     published_frequencies: dict[str, float] = field(default_factory=dict)
+    nacelle_cm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    apex_height: float = 0.0

@@ -5,9 +5,13 @@ Follows the files the way OpenFAST does: the .fst main file names the ElastoDyn 
 blade (`BldFile(1)`) and tower (`TwrFile`) files; AeroDyn names the airfoil polars (`AFNames`)
 and the blade file (`ADBlFile(1)`); ServoDyn's `DLL_InFile` may name a ROSCO DISCON.IN that
 gives the rated power and speed. Quantities are converted to SI and radians; ElastoDyn's
-adjustment factors (AdjBlMs, AdjFlSt, AdjEdSt, AdjTwMa, AdjFASt) are applied, as ElastoDyn
+adjustment factors (AdjBlMs, AdjFlSt, AdjEdSt, AdjTwMa, AdjFASt, AdjSSSt) are applied, as ElastoDyn
 applies them (ElastoDyn input-file documentation; Jonkman and Buhl 2005, FAST User's Guide,
-NREL/EL-500-38230). Tables are located by their column names, not positions.
+NREL/EL-500-38230). Tables are located by their column names, not positions. For the
+assumed-modes structure the per-mode damping ratios, the mode-shape polynomial coefficients,
+the side-to-side stiffness, the nacelle CM (NacCMxn, NacCMyn, NacCMzn) and the apex height
+above the tower top (Twr2Shft + OverHang sin(ShftTilt)) are read too; the modal stiffness
+tuners (FlStTunr, FAStTunr, SSStTunr) are not (1 in the NREL 5-MW deck).
 """
 
 from __future__ import annotations
@@ -40,6 +44,18 @@ def _need(columns: dict, name: str, fast: FastFile) -> np.ndarray:
     if name.lower() not in columns:
         raise InputError(name, None, f"a table column named {name} (found {list(columns)})", where=str(fast.path))
     return columns[name.lower()]
+
+
+# ElastoDyn labels of the per-mode damping ratios (percent) and mode-shape coefficients.
+BLADE_DAMPING = {"flap_1": "BldFlDmp(1)", "flap_2": "BldFlDmp(2)", "edge_1": "BldEdDmp(1)"}
+BLADE_SHAPES = {"flap_1": "BldFl1Sh", "flap_2": "BldFl2Sh", "edge_1": "BldEdgSh"}
+TOWER_DAMPING = {"fa_1": "TwrFADmp(1)", "fa_2": "TwrFADmp(2)", "ss_1": "TwrSSDmp(1)", "ss_2": "TwrSSDmp(2)"}
+TOWER_SHAPES = {"fa_1": "TwFAM1Sh", "fa_2": "TwFAM2Sh", "ss_1": "TwSSM1Sh", "ss_2": "TwSSM2Sh"}
+
+
+def _shape(fast: FastFile, label: str) -> list[float]:
+    """ElastoDyn's mode-shape coefficients label(2) .. label(6) (of x^2 .. x^6)."""
+    return [fast.float(f"{label}({power})", start=0) for power in range(2, 7)]
 
 
 def read_discon(path: Path) -> dict[str, float]:
@@ -111,6 +127,8 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
         flap_stiffness=_need(bcols, "FlpStff", blade_file) * adj_flap,
         edge_stiffness=_need(bcols, "EdgStff", blade_file) * adj_edge,
         damping_ratio=flap_damping,
+        mode_damping={name: blade_file.float(label, start=0) / 100.0 for name, label in BLADE_DAMPING.items()},
+        mode_shapes={name: _shape(blade_file, label) for name, label in BLADE_SHAPES.items()},
     )
 
     # tower (ElastoDyn tower file)
@@ -125,6 +143,9 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
         mass=_need(tcols, "TMassDen", tower_file) * adj_tmass,
         fa_stiffness=_need(tcols, "TwFAStif", tower_file) * adj_fa,
         damping_ratio=tower_damping,
+        ss_stiffness=_need(tcols, "TwSSStif", tower_file) * tower_file.float("AdjSSSt", start=0),
+        mode_damping={name: tower_file.float(label, start=0) / 100.0 for name, label in TOWER_DAMPING.items()},
+        mode_shapes={name: _shape(tower_file, label) for name, label in TOWER_SHAPES.items()},
     )
 
     # aerodynamics (AeroDyn 15 main + blade file + AirfoilInfo polars)
@@ -192,6 +213,8 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
         hub_mass=ed.float("HubMass", start=0),
         nacelle_mass=ed.float("NacMass", start=0),
         yaw_bearing_mass=ed.float("YawBrMass", start=0),
+        nacelle_cm=(ed.float("NacCMxn", start=0), ed.float("NacCMyn", start=0), ed.float("NacCMzn", start=0)),
+        apex_height=twr2shft + overhang * math.sin(tilt),
         blade_aero=blade_aero,
         blade_structure=blade,
         tower=tower,

@@ -44,6 +44,9 @@ FIELDS: dict[str, Field] = {
     "yaw_bearing_mass": Field("kg", "float", ">=0", "yaw bearing mass at the tower top", False),
     "air_density": Field("kg/m^3", "float", ">0", "air density", False),
     "published_frequencies": Field("Hz", "map", ">0", "published natural frequencies", False),
+    "nacelle_cm": Field("m", "array", "any", "nacelle centre of mass from the tower top (downwind, left, up)", False),
+    "apex_height": Field("m", "float", ">=0", "tower top to rotor apex, vertical (0: hub_height - tower height)",
+                         False),
     "blade_aero.r": Field("m", "array", "increasing", "station radius from the rotor axis"),
     "blade_aero.chord": Field("m", "array", ">0", "chord"),
     "blade_aero.twist": Field("rad", "array", "any", "twist, positive towards feather"),
@@ -53,10 +56,17 @@ FIELDS: dict[str, Field] = {
     "blade_structure.flap_stiffness": Field("N m^2", "array", ">0", "flapwise EI"),
     "blade_structure.edge_stiffness": Field("N m^2", "array", ">0", "edgewise EI"),
     "blade_structure.damping_ratio": Field("-", "float", "0..1", "1st flap mode damping, fraction of critical"),
+    "blade_structure.mode_damping": Field("-", "map", "0..1", "damping ratio per mode (flap_1, flap_2, edge_1)",
+                                          False),
+    "blade_structure.mode_shapes": Field("-", "map", "any", "ElastoDyn mode-shape coefficients of x^2..x^6 per mode",
+                                         False),
     "tower.height": Field("m", "array", "increasing>=0", "elevation above the tower base"),
     "tower.mass": Field("kg/m", "array", ">0", "mass per unit length"),
     "tower.fa_stiffness": Field("N m^2", "array", ">0", "fore-aft EI"),
     "tower.damping_ratio": Field("-", "float", "0..1", "1st fore-aft mode damping, fraction of critical"),
+    "tower.ss_stiffness": Field("N m^2", "array", ">0", "side-to-side EI (default: fa_stiffness)", False),
+    "tower.mode_damping": Field("-", "map", "0..1", "damping ratio per mode (fa_1, fa_2, ss_1, ss_2)", False),
+    "tower.mode_shapes": Field("-", "map", "any", "ElastoDyn mode-shape coefficients of x^2..x^6 per mode", False),
     "drivetrain.gearbox_ratio": Field("-", "float", ">0", "gearbox ratio n_g (1: direct drive)"),
     "drivetrain.generator_inertia": Field("kg m^2", "float", ">0", "generator inertia about the HSS (J_g)"),
     "drivetrain.hub_inertia": Field("kg m^2", "float", ">=0", "hub inertia about the shaft"),
@@ -99,6 +109,10 @@ SAME_LENGTH = {
     "blade_structure": ("span", "mass", "flap_stiffness", "edge_stiffness"),
     "tower": ("height", "mass", "fa_stiffness"),
 }
+OPTIONAL_SAME_LENGTH = {"tower": ("ss_stiffness",)}
+MODE_NAMES = {"blade_structure": ("flap_1", "flap_2", "edge_1"), "tower": ("fa_1", "fa_2", "ss_1", "ss_2")}
+N_SHAPE_COEFFICIENTS = 5  # ElastoDyn: coefficients of x^2 .. x^6
+SHAPE_SUM_TOLERANCE = 0.0015  # ElastoDyn (ValidateModeShapeCoeffs): the coefficients add to 1 within 0.0015
 
 
 def _lookup(data: dict, dotted: str):
@@ -199,9 +213,17 @@ def validate(data, where: str = "") -> None:
             if sizes[n] != sizes[first]:
                 raise InputError(f"{group}.{n}", f"{sizes[n]} values",
                                  f"{sizes[first]} values, as many as {group}.{first}", where)
+        for n in OPTIONAL_SAME_LENGTH.get(group, ()):
+            if n in data[group] and len(data[group][n]) != sizes[first]:
+                raise InputError(f"{group}.{n}", f"{len(data[group][n])} values",
+                                 f"{sizes[first]} values, as many as {group}.{first}", where)
         for key in data[group]:
             if f"{group}.{key}" not in FIELDS:
                 raise InputError(f"{group}.{key}", None, f"one of {list(names)} or the scalar fields", where)
+    for group, modes in MODE_NAMES.items():
+        _check_mode_maps(data[group], group, modes, where)
+    if "nacelle_cm" in data and len(data["nacelle_cm"]) != 3:
+        raise InputError("nacelle_cm", data["nacelle_cm"], "3 values (downwind, left, up) in m", where)
     for key in data["drivetrain"]:
         if f"drivetrain.{key}" not in FIELDS:
             raise InputError(f"drivetrain.{key}", None, "a known drivetrain field", where)
@@ -269,6 +291,24 @@ def validate(data, where: str = "") -> None:
         if name not in airfoils:
             raise InputError(f"blade_aero.airfoil[{index}]", name,
                              f"an airfoil id defined under airfoils ({', '.join(sorted(airfoils))})", where)
+
+
+def _check_mode_maps(group_data: dict, group: str, modes: tuple, where: str) -> None:
+    """mode_damping: mode -> ratio in 0..1; mode_shapes: mode -> 5 coefficients adding to 1."""
+    for key, value in group_data.get("mode_damping", {}).items():
+        name = f"{group}.mode_damping.{key}"
+        if key not in modes:
+            raise InputError(name, None, f"a mode name, one of {list(modes)}", where)
+        _check_number(value, name, FIELDS[f"{group}.mode_damping"], where)
+    for key, value in group_data.get("mode_shapes", {}).items():
+        name = f"{group}.mode_shapes.{key}"
+        if key not in modes:
+            raise InputError(name, None, f"a mode name, one of {list(modes)}", where)
+        if (not isinstance(value, list) or len(value) != N_SHAPE_COEFFICIENTS
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value)):
+            raise InputError(name, value, f"{N_SHAPE_COEFFICIENTS} finite coefficients of x^2 .. x^6", where)
+        if abs(sum(value) - 1.0) > SHAPE_SUM_TOLERANCE:
+            raise InputError(name, sum(value), "coefficients adding to 1 (shape normalised to 1 at the tip)", where)
 
 
 def markdown_table() -> str:

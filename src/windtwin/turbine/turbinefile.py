@@ -27,10 +27,37 @@ def _floats(values) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float)]
 
 
+def _optional(data: dict, values: dict) -> dict:
+    """`data` with the optional entries of `values` that are set (not None, not empty)."""
+    for key, value in values.items():
+        if value is not None and value != {}:
+            data[key] = value
+    return data
+
+
+def _mode_maps(part) -> dict:
+    return {"mode_damping": {k: float(v) for k, v in part.mode_damping.items()} or None,
+            "mode_shapes": {k: _floats(v) for k, v in part.mode_shapes.items()} or None}
+
+
 def to_dict(turbine: Turbine) -> dict:
-    """The file layout of a Turbine (plain Python types only)."""
+    """The file layout of a Turbine (plain Python types only); optional fields only when set."""
     dt = turbine.drivetrain
     op = turbine.operation
+    geometry = {"nacelle_cm": _floats(turbine.nacelle_cm) if any(turbine.nacelle_cm) else None,
+                "apex_height": float(turbine.apex_height) if turbine.apex_height > 0 else None}
+    data = {}
+    for key, value in _top_fields(turbine, dt, op).items():
+        data[key] = value
+        if key == "published_frequencies":  # the optional geometry follows the scalar fields
+            _optional(data, geometry)
+    _optional(data["blade_structure"], _mode_maps(turbine.blade_structure))
+    ss = turbine.tower.ss_stiffness
+    _optional(data["tower"], {"ss_stiffness": None if ss is None else _floats(ss)} | _mode_maps(turbine.tower))
+    return data
+
+
+def _top_fields(turbine: Turbine, dt, op) -> dict:
     return {
         "format": schema.FORMAT,
         "name": turbine.name,
@@ -83,6 +110,11 @@ def to_dict(turbine: Turbine) -> dict:
     }
 
 
+def _read_mode_maps(group: dict) -> dict:
+    return {"mode_damping": {k: float(v) for k, v in group.get("mode_damping", {}).items()},
+            "mode_shapes": {k: [float(c) for c in v] for k, v in group.get("mode_shapes", {}).items()}}
+
+
 def from_dict(data: dict, where: str = "") -> Turbine:
     """Validate a parsed file (schema.validate) and build the Turbine."""
     schema.validate(data, where)
@@ -113,14 +145,17 @@ def from_dict(data: dict, where: str = "") -> Turbine:
         air_density=float(data.get("air_density", 1.225)),
         source=str(data.get("source", "")),
         published_frequencies={k: float(v) for k, v in data.get("published_frequencies", {}).items()},
+        nacelle_cm=tuple(float(v) for v in data.get("nacelle_cm", (0.0, 0.0, 0.0))),
+        apex_height=float(data.get("apex_height", 0.0)),
         blade_aero=BladeAero(r=arr(ba["r"]), chord=arr(ba["chord"]), twist=arr(ba["twist"]),
                              airfoil=list(ba["airfoil"])),
         blade_structure=BladeStructure(span=arr(bs["span"]), mass=arr(bs["mass"]),
                                        flap_stiffness=arr(bs["flap_stiffness"]),
                                        edge_stiffness=arr(bs["edge_stiffness"]),
-                                       damping_ratio=float(bs["damping_ratio"])),
+                                       damping_ratio=float(bs["damping_ratio"]), **_read_mode_maps(bs)),
         tower=Tower(height=arr(tw["height"]), mass=arr(tw["mass"]), fa_stiffness=arr(tw["fa_stiffness"]),
-                    damping_ratio=float(tw["damping_ratio"])),
+                    damping_ratio=float(tw["damping_ratio"]),
+                    ss_stiffness=arr(tw["ss_stiffness"]) if "ss_stiffness" in tw else None, **_read_mode_maps(tw)),
         drivetrain=Drivetrain(**{k: float(v) for k, v in data["drivetrain"].items()}),
         operation=Operation(**{k: float(v) for k, v in data["operation"].items()}),
         airfoils=airfoils,

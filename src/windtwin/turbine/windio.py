@@ -6,7 +6,7 @@ the blade length, outer_shape chord/twist/airfoils at non-dimensional span, stru
 elastic_properties: inertia_matrix mass, stiffness_matrix K44 and K55, the bending
 stiffnesses; flapwise is taken as the smaller of the two over the outer 70 % of the span,
 because the IEA-15 file's K44 is the larger although the schema text calls it flapwise), components.hub (diameter, cone_angle, elastic_properties mass and inertia[0] about the
-shaft), components.drivetrain (outer_shape uptilt and overhang, gearbox gear_ratio and
+shaft), components.drivetrain (outer_shape uptilt, overhang and distance_tt_hub, gearbox gear_ratio and
 efficiency, generator elastic_properties inertia[0] about the shaft, elastic_properties
 mass, spring_constant and damping_coefficient of the shaft), components.yaw mass,
 components.tower (reference_axis z, elastic_properties inertia_matrix mass and K44 EI),
@@ -147,6 +147,7 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         generator_efficiency=min(1.0, max(efficiency, 1e-6)),
     )
     nacelle_mass = float(_get(dt_ep, "mass", where))
+    apex_height = float(dtc["outer_shape"].get("distance_tt_hub", 0.0))  # tower top to hub centre, vertical
     yaw_mass = float(comp.get("yaw", {}).get("elastic_properties", {}).get("mass", 0.0))
 
     control = data.get("control", {})
@@ -224,6 +225,7 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         hub_mass=float(_get(hub_ep, "mass", where)),
         nacelle_mass=nacelle_mass,
         yaw_bearing_mass=yaw_mass,
+        apex_height=apex_height,
         blade_aero=BladeAero(r=hub_radius + c_grid * blade_length, chord=chord, twist=twist,
                              airfoil=station_af),
         blade_structure=blade_structure,
