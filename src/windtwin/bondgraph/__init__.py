@@ -10,9 +10,9 @@
 See docs/bondgraph.md for conventions and the SCAP details.
 """
 
-from windtwin.bondgraph.elements import (GY, MGY, MR, MSe, MSf, MTF, TF, C, De, Df, Element, I, Junction0,
+from windtwin.bondgraph.elements import (GY, MC, MGY, MR, MSe, MSf, MTF, TF, C, De, Df, Element, I, Junction0,
                                          Junction1, One, Port, R, Se, Sf, Zero, make)
 from windtwin.bondgraph.graph import BondGraph, Component, FlatGraph
 
 __all__ = ["BondGraph", "Component", "FlatGraph", "Element", "Port", "Se", "Sf", "MSe", "MSf", "De", "Df",
-           "R", "MR", "C", "I", "TF", "GY", "MTF", "MGY", "Zero", "One", "Junction0", "Junction1", "make"]
+           "R", "MR", "C", "MC", "I", "TF", "GY", "MTF", "MGY", "Zero", "One", "Junction0", "Junction1", "make"]

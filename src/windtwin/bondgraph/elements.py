@@ -11,7 +11,7 @@ Margolis and Rosenberg, *System Dynamics*, 5th ed., ch. 3-5; the seed paper's Ta
 - R: e = R f; TF (modulus m, power from port 0 to port 1): e0 = m e1, f1 = m f0;
   GY (modulus r): e0 = r f1, e1 = r f0;
 - Se imposes e, Sf imposes f (their value is an input of the graph named as the element);
-  MSe/MSf/MTF/MGY/MR take an expression of named signals (extra inputs) and parameters;
+  MSe/MSf/MTF/MGY/MR/MC take an expression of named signals (extra inputs) and parameters;
 - De measures the effort of a 0-junction (imposes f = 0), Df the flow of a 1-junction
   (imposes e = 0); each is an output named as the element.
 """
@@ -191,13 +191,18 @@ class R(Element):
 
 
 class C(Element):
-    """Capacitor e = q / C; with stiffness=True the parameter is the stiffness K = 1/C."""
+    """Capacitor e = q / C; with stiffness=True the parameter is the stiffness K = 1/C.
+
+    `value` may be an expression of `signals` (a modulated C, MC): e = K(signals) q, as the
+    centrifugal stiffening K_0 + Omega^2 K_O of a rotating blade mode. Modulation supplies
+    power (the stored energy changes with the signal), like an MTF's; allowed in integral
+    causality only."""
     kind = "C"
     rule = "positive"
 
-    def __init__(self, name: str, value=None, stiffness: bool = False):
+    def __init__(self, name: str, value=None, stiffness: bool = False, signals=()):
         self.stiffness = stiffness
-        super().__init__(name, _expr(value, name))
+        super().__init__(name, _expr(value, name), signals)
 
     @property
     def compliance(self) -> sp.Expr:
@@ -246,6 +251,11 @@ def MR(name: str, value, signals) -> R:
     return R(name, value, signals)
 
 
+def MC(name: str, value, signals, stiffness: bool = True) -> C:
+    """Modulated capacitor (by default `value` is a stiffness expression of the signals)."""
+    return C(name, value, stiffness=stiffness, signals=signals)
+
+
 class Zero(Element):
     """0-junction: common effort, flows sum to zero."""
     kind = "0"
@@ -266,7 +276,7 @@ Junction0 = Zero
 Junction1 = One
 
 KINDS = {"Se": Se, "Sf": Sf, "MSe": MSe, "MSf": MSf, "De": De, "Df": Df, "R": R, "C": C,
-         "I": I, "TF": TF, "GY": GY, "MTF": MTF, "MGY": MGY, "MR": MR, "0": Zero, "1": One}
+         "I": I, "TF": TF, "GY": GY, "MTF": MTF, "MGY": MGY, "MR": MR, "MC": MC, "0": Zero, "1": One}
 
 
 def make(kind: str, name: str, *args, **kwargs) -> Element:

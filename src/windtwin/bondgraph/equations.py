@@ -180,7 +180,7 @@ def _port(flat, name, k):
     return h[1] if h[0] == name else t[1]
 
 
-def derive(flat, cz) -> StateEquations:
+def derive(flat, cz, cancel: bool = True) -> StateEquations:
     sig = lambda name, k: 1 if flat.side(name, k) == "head" else -1  # noqa: E731
     defs, definer = {}, {}
     deriv, states, x_of = {}, [], {}
@@ -202,7 +202,9 @@ def derive(flat, cz) -> StateEquations:
         for s in e.parameter_symbols() if kind not in ("Se", "Sf") else ():
             params[s.name] = s
             old = rules.get(s.name, ("", ""))
-            if rank[e.rule] > rank[old[0]]:
+            # an element's sign rule names its parameter when that is a plain symbol; the
+            # symbols of an expression (a modulated stiffness K + Omega^2 K_O ...) carry none
+            if e.param == s and rank[e.rule] > rank[old[0]]:
                 rules[s.name] = (e.rule, name)
         if kind in ("Se", "Sf"):
             add_input(name)
@@ -238,6 +240,10 @@ def derive(flat, cz) -> StateEquations:
                 define(E(k), x / comp, name)
                 deriv[x] = s * F(k)
             else:
+                if e.signals:
+                    raise InputError(f"derivative causality at {name!r}", list(e.signals),
+                                     "a modulated C in integral causality (its rate would need the "
+                                     "signals' derivatives)")
                 D = sp.Symbol(f"D[{name}]")
                 define(F(k), D, name)
                 dependent.append((D, s * comp, E(k), name))
@@ -359,7 +365,7 @@ def derive(flat, cz) -> StateEquations:
             if not s.name.startswith("@") and s.name not in names and s.name not in params:
                 params[s.name] = s
         out_names.append(name)
-        g.append(sp.cancel(val))
+        g.append(sp.cancel(val) if cancel else val)
     return StateEquations([s.name for s in states], list(inputs), out_names, states,
                           [sp.Symbol(u) for u in inputs], sp.Matrix(xdot) if xdot else sp.zeros(0, 1),
                           sp.Matrix(g) if g else sp.zeros(0, 1), params, rules,

@@ -26,10 +26,11 @@ from windtwin.errors import InputError
 class Component:
     """A sub-model placed in a larger graph under a name."""
 
-    def __init__(self, graph: "BondGraph", name: str, prefix: bool = True):
+    def __init__(self, graph: "BondGraph", name: str, prefix: bool = True, shared=()):
         self.graph = graph
         self.name = el._check_name(name, "component")
         self.prefix = prefix
+        self.shared = frozenset(shared)
 
     def port(self, name: str) -> "ExternalRef":
         if name not in self.graph.exposed:
@@ -85,14 +86,16 @@ class BondGraph:
         self._cache = None
 
     # building -------------------------------------------------------------------------
-    def add(self, item, name: str | None = None, prefix: bool = True):
+    def add(self, item, name: str | None = None, prefix: bool = True, shared=()):
         """Add an element (returned) or a sub-graph as a component named `name`.
 
         With prefix=False the component's element, input, output and state names are kept
-        as they are (they must not clash with the rest of the graph)."""
+        as they are (they must not clash with the rest of the graph). `shared` names
+        modulating signals of the component that keep their name (signals common to several
+        components, like the rotor speed of three blades)."""
         self._cache = None
         if isinstance(item, BondGraph):
-            comp = Component(item, name or item.name, prefix)
+            comp = Component(item, name or item.name, prefix, shared)
             if comp.name in self.components or comp.name in self.elements:
                 raise InputError("component name", comp.name, "a name not used yet in this graph")
             self.components[comp.name] = comp
@@ -225,11 +228,14 @@ class BondGraph:
     def causality_report(self):
         return self._analysis()[1]
 
-    def equations(self):
-        """Symbolic state equations dx/dt = f(x, u), y = g(x, u) (`StateEquations`)."""
+    def equations(self, cancel: bool = True):
+        """Symbolic state equations dx/dt = f(x, u), y = g(x, u) (`StateEquations`).
+
+        cancel=False leaves the output expressions as substituted (no sympy `cancel` into one
+        fraction): much faster for large graphs evaluated numerically (lambdify, linearize)."""
         from windtwin.bondgraph.equations import derive
         flat, cz = self._analysis()
-        return derive(flat, cz)
+        return derive(flat, cz, cancel=cancel)
 
     def state_space(self):
         """`windtwin.linear.StateSpace` of a linear graph."""
@@ -247,6 +253,7 @@ class BondGraph:
 
 
 def _rename(expr, prefix: str, signal_names) -> sp.Expr:
+    """Prefix the output placeholders and the named signals of an expression."""
     if not prefix or expr is None:
         return expr
     sub = {}
@@ -258,25 +265,26 @@ def _rename(expr, prefix: str, signal_names) -> sp.Expr:
     return expr.xreplace(sub)
 
 
-def _flatten_into(g: BondGraph, prefix: str, elements, bonds, outputs, exposed):
+def _flatten_into(g: BondGraph, prefix: str, elements, bonds, outputs, exposed, shared=frozenset()):
     signals = set()
     for e in g.elements.values():
         signals.update(e.signals)
         if e.kind in ("Se", "Sf"):
             signals.add(e.name)
+    signals -= shared
     for e in g.elements.values():
         full = prefix + e.name
         if full in elements:
             raise InputError("element name", full, "a unique name in the global graph")
         new = e.copy(full)
         new.param = _rename(e.param, prefix, signals)
-        new.signals = tuple(prefix + s for s in e.signals)
+        new.signals = tuple(s if s in shared else prefix + s for s in e.signals)
         elements[full] = new
     sub_exposed = {}
     for c in g.components.values():
         inner_exp = {}
         _flatten_into(c.graph, prefix + c.name + "." if c.prefix else prefix, elements, bonds, outputs,
-                      inner_exp)
+                      inner_exp, shared | c.shared)
         sub_exposed[c.name] = inner_exp
 
     def end(x):

@@ -328,6 +328,11 @@ def _reduce_drivetrain(turbine: Turbine):
     return params, {"drivetrain_torsion_1": {"reduced_hz": reduced, "reference_hz": reference}}, notes
 
 
+def drivetrain_parameters(turbine: Turbine) -> dict[str, float]:
+    """The drivetrain's lumped parameters (J_ls ... B_g), as `reduce` gives them."""
+    return _reduce_drivetrain(turbine)[0]
+
+
 def reduce(turbine: Turbine, n_elements: int = 3, gravity: float = GRAVITY) -> Reduced:
     """Lumped parameters of `turbine` with `n_elements` flapwise elements per blade.
 
