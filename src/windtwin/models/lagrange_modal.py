@@ -67,6 +67,7 @@ class CanonicalModel:
         self.x = [sp.Symbol(f"x_{c}") for c in self.coordinates]
         self.v = [sp.Symbol(f"v_{c}") for c in self.coordinates]
         self.pd = [sp.Symbol(f"pd_{c}") for c in self.coordinates]
+        self.qdd = [sp.Symbol(f"qdd_{c}") for c in self.coordinates]
         self._symbolic = None
 
     # -- the pieces of the canonical equations ------------------------------------------
@@ -110,8 +111,10 @@ class CanonicalModel:
         A[n:, n:] = Rv * Vp
         B[n:, :] = Ru + Rv * Vu
         rows_c, rows_d = [], []
+        # accelerations in outputs: q'' = M^-1 p' (at zero base acceleration)
+        accel = dict(zip(self.qdd, Minv * sp.Matrix(self.pd)))
         for _, expr in self.outputs:
-            expr = sp.sympify(expr)
+            expr = sp.sympify(expr).xreplace(accel)
             cx = sp.Matrix([[sp.diff(expr, s) for s in self.x]])
             cv = sp.Matrix([[sp.diff(expr, s) for s in self.v]])
             cp = sp.Matrix([[sp.diff(expr, s) for s in self.pd]])
@@ -154,17 +157,26 @@ class CanonicalModel:
         return self._symbolic[:4]
 
     def numeric(self, values: dict):
-        """(A, B, C, D) as numpy arrays: parameters substituted before M is inverted."""
+        """(A, B, C, D) as numpy arrays: parameters substituted (in T, V, D, Q and the outputs)
+        before the derivatives are taken and M is inverted."""
         subs = {sym: sp.Float(float(values[name])) for name, sym in self.params.items()}
-        M, G, rhs = (X.xreplace(subs) for X in self.pieces())
-        outputs = [(n, sp.sympify(e).xreplace(subs)) for n, e in self.outputs]
-        saved, self.outputs = self.outputs, outputs
+        saved = (self.T, self.V, self.D, self.forces, self.outputs)
+        self.T, self.V, self.D = (sp.expand(sp.sympify(e).xreplace(subs)) for e in saved[:3])
+        self.forces = {c: sp.sympify(f).xreplace(subs) for c, f in saved[3].items()}
+        self.outputs = [(n, sp.sympify(e).xreplace(subs)) for n, e in saved[4]]
         try:
+            M, G, rhs = self.pieces()
             M_num = np.array(M.evalf(), dtype=float)
             inv = lambda m: sp.Matrix(np.linalg.inv(M_num))  # noqa: E731, ARG005
             A, B, C, D, Vp, Vu = self._assemble(M, G, rhs, inv)
+            zero = {s: sp.Integer(0) for s in self.x + self.v + list(self.inputs)}
+            pd0 = np.array(rhs.xreplace(zero).evalf(), dtype=float).ravel()
+            rates = {s: sp.Float(v) for s, v in zip(self.pd, pd0)}
+            rates.update({s: sp.Float(v) for s, v in zip(self.qdd, np.linalg.solve(M_num, pd0))})
+            y0 = [float(sp.sympify(e).xreplace(zero).xreplace(rates)) for _, e in self.outputs]
+            self._numeric_offsets = (np.concatenate([np.zeros(len(self.x)), pd0]), np.array(y0))
         finally:
-            self.outputs = saved
+            self.T, self.V, self.D, self.forces, self.outputs = saved
         as_np = lambda X: np.array(X.evalf(), dtype=float).reshape(X.shape)  # noqa: E731
         self._numeric_maps = (as_np(Vp), as_np(Vu))
         return tuple(as_np(X) for X in (A, B, C, D))
@@ -183,6 +195,11 @@ class CanonicalModel:
         del Minv
         return f0.applyfunc(sp.expand), sp.Matrix(y0).applyfunc(sp.expand)
 
+    def _stored(self, element: str) -> sp.Expr:
+        """The position a compliance stores, in the position symbols x_<c>."""
+        target = self.compliances[element]
+        return sp.Symbol(f"x_{target}") if isinstance(target, str) else sp.sympify(target)
+
     def bond_graph_state(self, kind: str, element: str) -> sp.Expr:
         """A bond-graph energy variable in this model's states: momentum of an inertia
         (parameter times its velocity, the velocity written with v = M^-1 (p - G u)), or the
@@ -191,7 +208,7 @@ class CanonicalModel:
         n = len(self.coordinates)
         states = sp.Matrix(sp.symbols(self.states))
         if kind == "C":
-            return states[self.coordinates.index(self.compliances[element])]
+            return self._stored(element).xreplace(dict(zip(self.x, states[:n, :])))
         if kind == "I":
             param, velocity = self.inertias[element]
             self.matrices()
@@ -205,7 +222,6 @@ class CanonicalModel:
     def state_map_numeric(self, values: dict, bg_states: list, meaning) -> np.ndarray:
         """x_bg = T x_model at parameter values (numeric; for the large models)."""
         n = len(self.coordinates)
-        subs = {sym: sp.Float(float(values[name])) for name, sym in self.params.items()}
         self.numeric(values)
         Vp, _ = self._numeric_maps
         rows = []
@@ -213,10 +229,15 @@ class CanonicalModel:
             kind, element, sign = meaning(name)
             row = np.zeros(2 * n)
             if kind == "C":
-                row[self.coordinates.index(self.compliances[element])] = sign
+                stored = self._stored(element)
+                stored = stored.xreplace({s: sp.Float(float(values[s.name])) for s in stored.free_symbols
+                                          if s.name in values})
+                row[:n] = [sign * float(stored.coeff(x)) for x in self.x]
             else:
                 param, velocity = self.inertias[element]
-                expr = sp.expand(sp.sympify(param * velocity).xreplace(subs))
+                expr = sp.expand(sp.sympify(param * velocity))
+                expr = expr.xreplace({s: sp.Float(float(values[s.name])) for s in expr.free_symbols
+                                      if s.name in values})
                 coef = np.array([float(expr.coeff(v)) for v in self.v])
                 row[n:] = sign * coef @ Vp
             rows.append(row)
@@ -363,3 +384,354 @@ def _params(*exprs) -> dict:
 
 
 _INPUT_NAMES = {"v_root_oop", "v_root_ip", "w_root_oop", "w_root_ip"}
+
+
+# -----------------------------------------------------------------------------------------
+# assembled turbine
+
+def _vector_energy(modes, terms) -> sp.Expr:
+    """1/2 int m |v|^2 for v = sum_a f_a c_a with 3-vector coefficients (blade integrals)."""
+    T = sp.Integer(0)
+    for a, ca in terms:
+        for b, cb in terms:
+            T += sp.Rational(1, 2) * ca.dot(cb) * _integral(a, b, modes)
+    return T
+
+
+def turbine(n_blades: int = 3, n_points: int = 3, tower_modes=("fa_1", "fa_2", "ss_1"),
+            generator: str = "free") -> CanonicalModel:
+    """The assembled turbine from its whole kinetic energy (frozen azimuths psi<b>, pitches
+    pitch<b> and stiffening speed Omega).
+
+    T: the tower's own mass in its Ritz coordinates (Mt_<i>_<j>), the yaw bearing, nacelle and
+    hub as points moving with the tower top (v_top + omega x p), the hub's spin inertia J_hub on
+    the absolute spin rate Omega_abs = rot' + omega . e_s, and every blade's whole velocity field
+    v(r) = v_apex + r (omega_perp x e_r) + r Omega_abs e_t + sum_k phi_k d_k q_k' expanded with
+    the blade integrals (m_b, s_b, j_b, L_k, S_k, M_k); the drivetrain's gear and generator on
+    nacelle-relative rates. V: the tower's own stiffness Kt_<i>_<j> (elastic less its gravity
+    softening), the first- and second-order (pendulum) gravity of the top points and the blades
+    as the nacelle turns, the blade modes as in `blade`, the shafts. D: modal dampers, B_r,
+    shafts, R_g, B_g. Q: virtual work of the element forces at their points and of T_em.
+    Outputs with the bond graph's names: point velocities, tip deflections, root loads
+    (Q - d/dt dT_b/dU_b for blade b's base rates U_b, plus the same body and relief terms),
+    tower-top displacements, tower-base moments (moments of the element forces, the weights'
+    moments, less dH/dt with H = dT/dw for a virtual rotation w about the base axis), rotor
+    and generator speeds and shaft torques.
+    """
+    from windtwin.models.modal_turbine import check_modal_turbine, rotor_vectors, tower_motion
+
+    tower_modes = check_modal_turbine(n_blades, n_points, tower_modes, generator)
+    n = n_points
+    modes = BLADE_MODES
+    g, tilt, cone, r_hub, height = sp.symbols("g tilt cone r_hub H_tower")
+    omega_s = sp.Symbol("Omega")
+    x_apex, z_apex, x_nac, z_nac = sp.symbols("x_apex z_apex x_nac z_nac")
+    w_virtual = sp.Symbol("w_virtual")
+    axes = {"y": sp.Matrix([0, 1, 0]), "x": sp.Matrix([1, 0, 0])}
+    zhat = sp.Matrix([0, 0, 1])
+
+    coords = list(tower_modes) + ["rot"] + (["G1", "gen"] if generator == "free" else [])
+    blade_coords = {(b, k): f"b{b}_{k}" for b in range(1, n_blades + 1) for k in modes}
+    coords += list(blade_coords.values())
+    X = {c: sp.Symbol(f"x_{c}") for c in coords}
+    Vv = {c: sp.Symbol(f"v_{c}") for c in coords}
+
+    def nacelle_motion(use_velocity=True):
+        s = Vv if use_velocity else X
+        v_top, omega = sp.zeros(3, 1), sp.zeros(3, 1)
+        for j in tower_modes:
+            vt, om = tower_motion(j)
+            v_top += vt * s[j]
+            omega += om * s[j]
+        return v_top, omega
+
+    def with_virtual(label):
+        """Tower-top velocity and nacelle rotation rate with a virtual rotation about the base."""
+        v_top, omega = nacelle_motion()
+        if label is None:
+            return v_top, omega
+        a = axes[label]
+        return v_top + w_virtual * a.cross(height * zhat), omega + w_virtual * a
+
+    e_s = rotor_vectors(0, tilt)[0]
+    apex_rel = sp.Matrix([x_apex, 0, z_apex])
+    top_points = [(sp.Symbol("m_yb"), sp.zeros(3, 1)), (sp.Symbol("m_nac"), sp.Matrix([x_nac, 0, z_nac])),
+                  (sp.Symbol("m_hub"), apex_rel)]
+
+    def kinetic(label=None):
+        v_top, omega = with_virtual(label)
+        T = sp.Integer(0)
+        # tower sections in their Ritz coordinates (+ the virtual rotation: int m z phi_j)
+        for i in tower_modes:
+            for j in tower_modes:
+                if i[:2] == j[:2]:
+                    T += sp.Rational(1, 2) * sp.Symbol(f"Mt_{i}_{j}") * Vv[i] * Vv[j]
+            if label is not None:
+                lateral = axes[label].cross(zhat)[0 if i.startswith("fa") else 1]
+                T += w_virtual * lateral * sp.Symbol(f"Zt_{i}") * Vv[i]
+        for mass, p in top_points:
+            v = v_top + omega.cross(p)
+            T += sp.Rational(1, 2) * mass * v.dot(v)
+        spin = Vv["rot"] + omega.dot(e_s)
+        T += sp.Rational(1, 2) * sp.Symbol("J_hub") * spin**2
+        omega_perp = omega - omega.dot(e_s) * e_s
+        v_apex = v_top + omega.cross(apex_rel)
+        for b in range(1, n_blades + 1):
+            _, e_r, e_t = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+            d = {k: mode_direction(k, sp.Symbol(f"pitch{b}")) for k in modes}
+            terms = [("1", v_apex), ("r", omega_perp.cross(e_r) + spin * e_t)]
+            terms += [(k, Vv[blade_coords[b, k]] * (d[k][0] * e_s + d[k][1] * e_t)) for k in modes]
+            T += _vector_energy(modes, terms)
+        if generator == "free":
+            n_g = sp.Symbol("n_g")
+            T += (sp.Symbol("J_G1") * Vv["G1"] ** 2 + sp.Symbol("J_G2") * (n_g * Vv["G1"]) ** 2
+                  + sp.Symbol("J_g") * Vv["gen"] ** 2) / 2
+        return sp.expand(T)
+
+    T = kinetic()
+    # potential energy
+    v_top_x, theta = nacelle_motion(use_velocity=False)
+    V = sp.Integer(0)
+    for i in tower_modes:
+        for j in tower_modes:
+            if i[:2] == j[:2]:
+                V += sp.Rational(1, 2) * sp.Symbol(f"Kt_{i}_{j}") * X[i] * X[j]
+    gravity_points = list(top_points)
+    for b in range(1, n_blades + 1):
+        _, e_r, _ = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+        gravity_points.append((sp.Symbol("m_b"), apex_rel))  # the blade's mass at the apex ...
+        # ... and its first moment along its coned axis cos(cone) e_r + sin(cone) e_s
+        gravity_points.append((sp.Symbol("s_b") * sp.cos(cone), e_r))
+        gravity_points.append((sp.Symbol("s_b") * sp.sin(cone), e_s))
+    for mass, p in gravity_points:
+        # height change of a point turning with the nacelle: first order (theta x p)_z,
+        # second order -|theta|^2 p_z / 2 (theta has no z part: no yaw)
+        V += g * mass * (theta.cross(p)[2] - theta.dot(theta) * p[2] / 2)
+    for b in range(1, n_blades + 1):
+        parts = blade_parts(n, modes, tag=f"b{b}_")
+        sub = {sp.Symbol("psi"): sp.Symbol(f"psi{b}"), sp.Symbol("pitch"): sp.Symbol(f"pitch{b}")}
+        V += parts["V"].xreplace(sub)
+    if generator == "free":
+        n_g = sp.Symbol("n_g")
+        V += (sp.Symbol("K_ls") * (X["rot"] - X["G1"]) ** 2 + sp.Symbol("K_hs") * (n_g * X["G1"] - X["gen"]) ** 2) / 2
+    else:
+        V += sp.Symbol("K_ls") * X["rot"] ** 2 / 2
+    V = sp.expand(V)
+    # dissipation
+    D = sum(sp.Symbol(f"B_{j}") * Vv[j] ** 2 for j in tower_modes) / 2
+    D += sum(sp.Symbol(f"B_{k}") * Vv[blade_coords[b, k]] ** 2 for (b, k) in blade_coords) / 2
+    D += sp.Symbol("B_r") * Vv["rot"] ** 2 / 2
+    if generator == "free":
+        n_g = sp.Symbol("n_g")
+        D += (sp.Symbol("B_ls") * (Vv["rot"] - Vv["G1"]) ** 2 + sp.Symbol("R_g") * (n_g * Vv["G1"]) ** 2
+              + sp.Symbol("B_hs") * (n_g * Vv["G1"] - Vv["gen"]) ** 2 + sp.Symbol("B_g") * Vv["gen"] ** 2) / 2
+    else:
+        D += sp.Symbol("B_ls") * Vv["rot"] ** 2 / 2
+    # generalized forces: virtual work of the element forces at their points
+    v_top, omega = nacelle_motion()
+    spin = Vv["rot"] + omega.dot(e_s)
+    omega_perp = omega - omega.dot(e_s) * e_s
+    v_apex = v_top + omega.cross(apex_rel)
+    point_velocity, loads, inputs = {}, {}, []
+    power = sp.Integer(0)
+    for b in range(1, n_blades + 1):
+        _, e_r, e_t = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+        d = {k: mode_direction(k, sp.Symbol(f"pitch{b}")) for k in modes}
+        for i in range(1, n + 1):
+            r_i = sp.Symbol(f"r_{i}")
+            v = v_apex + r_i * omega_perp.cross(e_r) + r_i * spin * e_t + sum(
+                (sp.Symbol(f"phi_{k}_{i}") * Vv[blade_coords[b, k]] * (d[k][0] * e_s + d[k][1] * e_t) for k in modes),
+                sp.zeros(3, 1))
+            point_velocity[b, i] = v
+            for axis, unit in (("oop", e_s), ("ip", e_t)):
+                F = sp.Symbol(f"blade{b}.F{axis}{i}")
+                loads[b, axis, i] = F
+                inputs.append(F)
+                power += F * unit.dot(v)
+    forces = {c: sp.expand(sp.diff(power, Vv[c])) for c in coords}
+    if generator == "free":
+        t_em = sp.Symbol("T_em")
+        inputs.append(t_em)
+        forces["gen"] = forces["gen"] - t_em
+    model = CanonicalModel("modal_turbine", coords, T, V, sp.expand(D), forces, inputs, [], {})
+    model.outputs = _turbine_outputs(model, locals())
+    symbols = set()
+    for expr in [T, V, D, *forces.values(), *[e for _, e in model.outputs]]:
+        symbols |= sp.sympify(expr).free_symbols
+    variables = set(model.x) | set(model.v) | set(model.pd) | set(model.qdd) | set(inputs) | {w_virtual}
+    model.params = {s.name: s for s in symbols - variables}
+    model.inertias = {f"I_{j}": (sp.Symbol(f"I_{j}"), Vv[j]) for j in tower_modes}
+    model.inertias["J_rot"] = (sp.Symbol("J_rot"), spin)
+    for (b, k), c in blade_coords.items():
+        model.inertias[f"blade{b}.M_{k}"] = (sp.Symbol(f"M_{k}"), sp.diff(T, Vv[c]) / sp.Symbol(f"M_{k}"))
+    model.compliances = {f"K_{j}": X[j] for j in tower_modes}
+    model.compliances.update({f"blade{b}.K_{k}": X[c] for (b, k), c in blade_coords.items()})
+    if generator == "free":
+        model.inertias["J_G1"] = (sp.Symbol("J_G1"), Vv["G1"])
+        model.inertias["J_g"] = (sp.Symbol("J_g"), Vv["gen"])
+        model.compliances["K_ls"] = X["rot"] - X["G1"]
+        model.compliances["K_hs"] = sp.Symbol("n_g") * X["G1"] - X["gen"]
+    else:
+        model.compliances["K_ls"] = X["rot"]
+    return model
+
+
+def _turbine_outputs(model: CanonicalModel, scope: dict) -> list:
+    """The assembled turbine's outputs from its energies (see `turbine`)."""
+    from windtwin.models.modal_turbine import rotor_vectors
+
+    n_blades, n, modes = scope["n_blades"], scope["n"], scope["modes"]
+    tower_modes, generator = scope["tower_modes"], scope["generator"]
+    X, Vv, blade_coords = scope["X"], scope["Vv"], scope["blade_coords"]
+    g, tilt, cone, r_hub, height = (scope[k] for k in ("g", "tilt", "cone", "r_hub", "height"))
+    omega_s, w_virtual, axes = scope["omega_s"], scope["w_virtual"], scope["axes"]
+    zhat, e_s, apex_rel = scope["zhat"], scope["e_s"], scope["apex_rel"]
+    loads, point_velocity, kinetic = scope["loads"], scope["point_velocity"], scope["kinetic"]
+    def rate(expr):
+        """d/dt of an expression linear in the velocities: sum_c d(expr)/dv_c q_c''."""
+        return sum(sp.diff(expr, Vv[c]) * sp.Symbol(f"qdd_{c}") for c in model.coordinates)
+
+    outputs = []
+    for b in range(1, n_blades + 1):
+        for i in range(1, n + 1):
+            _, e_r, e_t = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+            outputs.append((f"blade{b}.voop{i}", e_s.dot(point_velocity[b, i])))
+            outputs.append((f"blade{b}.vip{i}", e_t.dot(point_velocity[b, i])))
+    # blade b's energy as a function of its base rates U_b (velocity field of `turbine`)
+    U = sp.symbols("U_v_oop U_v_ip U_w_oop U_w_ip")
+    v_rad = sp.Symbol("U_v_rad")
+    for b in range(1, n_blades + 1):
+        psi, theta = sp.Symbol(f"psi{b}"), sp.Symbol(f"pitch{b}")
+        _, e_r, e_t = rotor_vectors(psi, tilt)
+        d = {k: mode_direction(k, theta) for k in modes}
+        terms = [("1", U[0] * e_s + U[1] * e_t + v_rad * e_r), ("r", U[2] * e_s + U[3] * e_t)]
+        terms += [(k, Vv[blade_coords[b, k]] * (d[k][0] * e_s + d[k][1] * e_t)) for k in modes]
+        Tb = _vector_energy(modes, terms)
+        v_top, omega = scope["nacelle_motion"]()
+        v_apex = v_top + omega.cross(apex_rel)
+        spin = Vv["rot"] + omega.dot(e_s)
+        actual = {U[0]: e_s.dot(v_apex), U[1]: e_t.dot(v_apex), U[2]: -omega.dot(e_t), U[3]: spin,
+                  v_rad: e_r.dot(v_apex)}
+        g_oop, g_ip, g_r = blade_gravity(psi, g, tilt)
+        cone_load = -omega_s**2 * sp.sin(cone) * sp.cos(cone)
+        m_b, s_b, j_b = sp.symbols("m_b s_b j_b")
+        reactions = []
+        for j, u in enumerate(U):
+            axis = "oop" if j in (0, 2) else "ip"
+            lever = (lambda i: 1) if j < 2 else (lambda i: sp.Symbol(f"r_{i}"))
+            applied = sum(lever(i) * loads[b, axis, i] for i in range(1, n + 1))
+            g_axis, extra = (g_oop, cone_load) if axis == "oop" else (g_ip, 0)
+            body = (m_b * g_axis + s_b * extra) if j < 2 else (s_b * g_axis + j_b * extra)
+            momentum = sp.diff(Tb, u).xreplace(actual)
+            reactions.append(applied + body - rate(momentum))
+        f_oop, f_ip, m_oop, m_ip = reactions
+        qx = {k: X[blade_coords[b, k]] for k in modes}
+        sym = lambda name, k: sp.Symbol(f"{name}_{k}")  # noqa: E731
+        f_ip += omega_s**2 * sum(sym("L", k) * d[k][1] * qx[k] for k in modes)
+        relief = -sum(qx[k] * d[k][0] * (omega_s**2 * sym("S", k) + g_r * sym("L", k)) for k in modes)
+        outputs += [(f"OoPDefl{b}", sum(d[k][0] * qx[k] for k in modes)),
+                    (f"IPDefl{b}", -sum(d[k][1] * qx[k] for k in modes)),
+                    (f"RootFxc{b}", f_oop), (f"RootFyc{b}", -f_ip),
+                    (f"RootMyc{b}", m_oop - r_hub * f_oop + relief), (f"RootMxc{b}", m_ip - r_hub * f_ip)]
+    outputs.append(("TTDspFA", sum(X[j] for j in tower_modes if j.startswith("fa"))))
+    outputs.append(("TTDspSS", sum(X[j] for j in tower_modes if j.startswith("ss"))))
+    # tower base: applied moments, weights' moments, dH/dt
+    v_top_x, theta = scope["nacelle_motion"](use_velocity=False)
+    apex_base = apex_rel + height * zhat
+    for label in ("y", "x"):
+        a = axes[label]
+        applied = sp.Integer(0)
+        for b in range(1, n_blades + 1):
+            _, e_r, e_t = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+            for i in range(1, n + 1):
+                p = apex_base + sp.Symbol(f"r_{i}") * e_r
+                f_vec = loads[b, "oop", i] * e_s + loads[b, "ip", i] * e_t
+                applied += p.cross(f_vec).dot(a)
+        weight = sp.Integer(0)
+        lever = -g * zhat.cross(a)
+        for mass, p in scope["top_points"]:
+            weight += mass * lever.dot(p + height * zhat + v_top_x + theta.cross(p))
+        for i in tower_modes:
+            lateral = 0 if i.startswith("fa") else 1
+            weight += lever[lateral] * sp.Symbol(f"Ft_{i}") * X[i]
+        for b in range(1, n_blades + 1):
+            _, e_r, e_t = rotor_vectors(sp.Symbol(f"psi{b}"), tilt)
+            d = {k: mode_direction(k, sp.Symbol(f"pitch{b}")) for k in modes}
+            m_b, s_b = sp.symbols("m_b s_b")
+            coned = sp.cos(cone) * e_r + sp.sin(cone) * e_s
+            shift = m_b * (apex_rel + height * zhat + v_top_x + theta.cross(apex_rel)) + s_b * (coned + theta.cross(coned))
+            shift += sum((sp.Symbol(f"L_{k}") * X[blade_coords[b, k]] * (d[k][0] * e_s + d[k][1] * e_t)
+                          for k in modes), sp.zeros(3, 1))
+            weight += lever.dot(shift)
+        H = sp.diff(kinetic(label), w_virtual).xreplace({w_virtual: 0})
+        name = "TwrBsMyt" if label == "y" else "TwrBsMxt"
+        outputs.append((name, applied + weight - rate(H)))
+    outputs.append(("omega_r", Vv["rot"]))
+    if generator == "free":
+        n_g = sp.Symbol("n_g")
+        outputs += [("omega_g", Vv["gen"]),
+                    ("T_ls", sp.Symbol("K_ls") * (X["rot"] - X["G1"]) + sp.Symbol("B_ls") * (Vv["rot"] - Vv["G1"])),
+                    ("T_hs", sp.Symbol("K_hs") * (n_g * X["G1"] - X["gen"])
+                     + sp.Symbol("B_hs") * (n_g * Vv["G1"] - Vv["gen"]))]
+    return outputs
+
+
+def turbine_values(structure) -> dict:
+    """Parameter values of `turbine` from a windtwin.turbine.modes.ModalStructure: the bond
+    graph's parameters plus the tower's own Ritz matrices and the top points."""
+    values = structure.parameters()
+    for section in structure.tower_sections.values():
+        names = section["names"]
+        for a, i in enumerate(names):
+            values[f"Ft_{i}"] = float(section["first"][a])
+            values[f"Zt_{i}"] = float(section["zfirst"][a])
+            for b_, j in enumerate(names):
+                values[f"Mt_{i}_{j}"] = float(section["mass"][a, b_])
+                values[f"Kt_{i}_{j}"] = float(section["stiffness"][a, b_])
+    top, geometry = structure.top, structure.geometry
+    values.update({"m_yb": top["yaw_bearing"], "m_nac": top["nacelle"], "m_hub": top["hub"],
+                   "x_nac": geometry["nacelle_x"], "z_nac": geometry["nacelle_z"]})
+    return values
+
+
+def numeric_comparison(equations, model: CanonicalModel, values: dict, meaning=None) -> dict:
+    """Compare a bond graph's equations (windtwin.bondgraph StateEquations of a frozen graph)
+    with `model` at parameter values: relative residuals of the similarity (when the state
+    map x_bg = T x_model is square and invertible), of the transfer functions at four complex
+    frequencies and of the nonzero eigenvalues. Inputs and outputs are matched by name."""
+    from windtwin.models.lagrange_compare import bond_graph_meaning
+
+    meaning = meaning or bond_graph_meaning
+    num = {equations.params[k]: sp.Float(float(v)) for k, v in values.items() if k in equations.params}
+    f, g = equations.f.xreplace(num), equations.g.xreplace(num)
+    jac = lambda M, z: np.array(M.jacobian(z).evalf(), dtype=float).reshape(M.shape[0], len(z))  # noqa: E731
+    bg = dict(A=jac(f, equations.x), B=jac(f, equations.u), C=jac(g, equations.x), D=jac(g, equations.u))
+    A, B, C, D = model.numeric(values)
+    iu = [model.input_names.index(u) for u in equations.inputs]
+    io = [model.output_names.index(o) for o in equations.outputs]
+    lag = dict(A=A, B=B[:, iu], C=C[io, :], D=D[io][:, iu])
+    rel = lambda a, b: float(np.linalg.norm(a - b) / max(np.linalg.norm(a), np.linalg.norm(b), 1e-300))  # noqa: E731
+    out = {}
+    if len(equations.states) == A.shape[0]:
+        T = model.state_map_numeric(values, equations.states, meaning)
+        if np.linalg.matrix_rank(T) == T.shape[0]:
+            Ti = np.linalg.inv(T)
+            out.update(A=rel(bg["A"], T @ lag["A"] @ Ti), B=rel(bg["B"], T @ lag["B"]),
+                       C=rel(bg["C"], lag["C"] @ Ti), D=rel(bg["D"], lag["D"]))
+    poles = lambda M: np.sort_complex(np.array([z for z in np.linalg.eigvals(M) if abs(z) > 1e-8]))  # noqa: E731
+    pb, pl = poles(bg["A"]), poles(lag["A"])
+    out["eigenvalues"] = rel(pb, pl) if pb.shape == pl.shape else float("inf")
+    scale = float(np.median(np.abs(pl)))
+    worst = 0.0
+    for s in scale * np.array([0.3j, 1.0j, 0.1 + 2.0j, 5.0 + 0.5j]):
+        gb = bg["C"] @ np.linalg.solve(s * np.eye(bg["A"].shape[0]) - bg["A"], bg["B"]) + bg["D"]
+        gl = lag["C"] @ np.linalg.solve(s * np.eye(lag["A"].shape[0]) - lag["A"], lag["B"]) + lag["D"]
+        worst = max(worst, rel(gb, gl))
+    out["transfer"] = worst
+    if "A" in out:  # constant parts: body loads, weights
+        zero = {v: sp.Integer(0) for v in list(equations.x) + list(equations.u)}
+        f0 = np.array(f.xreplace(zero).evalf(), dtype=float).ravel()
+        g0 = np.array(g.xreplace(zero).evalf(), dtype=float).ravel()
+        lag_f0, lag_y0 = model._numeric_offsets
+        out["offsets"] = max(rel(f0, T @ lag_f0), rel(g0, lag_y0[io]))
+    return out

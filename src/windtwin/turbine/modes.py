@@ -332,16 +332,14 @@ def blade_base_rates(tilt: float, azimuth: float, apex: np.ndarray) -> np.ndarra
     return np.vstack([e_s @ hub, e_t @ hub, np.concatenate([np.zeros(3), -e_t])])
 
 
-def _rigid_top(turbine: Turbine, blade_modes, blade_grid, blade_mass_density, apex, azimuth: float = 0.0):
+def _rigid_top(turbine: Turbine, blade_modes, rigid: dict, apex, azimuth: float = 0.0):
     """6x6 mass matrix of the rigid top in (v_top, omega): yaw bearing, nacelle (point at its
     CM), hub (point at the apex) and the blades' rigid-body remainder summed over the rotor
-    (blade inertia less what the blade modes carry). The rotation about the shaft axis of the
-    blades and hub is left out: it is the rotor's spin (the spin junction carries it)."""
-    e_s = rotor_frame(turbine.shaft_tilt, 0.0)[0]
-    perpendicular = np.eye(3) - np.outer(e_s, e_s)
+    (blade inertia less what the blade modes carry). A rigid blade moves with
+    v_apex + r (omega x e_r), whose rotation part off the shaft axis is -r (omega . e_t) e_s;
+    the rotation about the shaft axis is the rotor's spin (the spin junction carries it), so
+    T = m_b |v_apex|^2 / 2 + s_b v_apex . w + j_b |w|^2 / 2 with w = -(omega . e_t) e_s."""
     apex_jac = _point_jacobian(apex)
-    radius = turbine.hub_radius + blade_grid
-    weights = np.gradient(blade_grid) * blade_mass_density  # lumped weights of the fine grid
     total = np.zeros((6, 6))
     for mass, position in ((turbine.yaw_bearing_mass, np.zeros(3)),
                            (turbine.nacelle_mass, np.asarray(turbine.nacelle_cm, dtype=float)),
@@ -350,11 +348,10 @@ def _rigid_top(turbine: Turbine, blade_modes, blade_grid, blade_mass_density, ap
         total += mass * jac.T @ jac
     for b in range(turbine.n_blades):
         psi = azimuth + 2 * math.pi * b / turbine.n_blades
-        _, e_r, _ = rotor_frame(turbine.shaft_tilt, psi)
-        relative = -_skew(e_r) @ perpendicular  # omega_perp x e_r per unit radius
-        jac = apex_jac[None, :, :] + radius[:, None, None] * np.concatenate(
-            [np.zeros((3, 3)), relative], axis=1)[None, :, :]
-        total += np.einsum("n,nij,nik->jk", weights, jac, jac)
+        e_s, _, e_t = rotor_frame(turbine.shaft_tilt, psi)
+        turn = np.hstack([np.zeros((3, 3)), -np.outer(e_s, e_t)])  # omega -> -(omega . e_t) e_s
+        total += (rigid["m_b"] * apex_jac.T @ apex_jac + rigid["s_b"] * (apex_jac.T @ turn + turn.T @ apex_jac)
+                  + rigid["j_b"] * turn.T @ turn)
         base = blade_base_rates(turbine.shaft_tilt, psi, apex)
         for mode in blade_modes.values():
             gamma = _mode_base_vector(mode) @ base
@@ -464,9 +461,16 @@ def default_load_points(turbine: Turbine) -> np.ndarray:
     return np.clip(np.asarray(turbine.blade_aero.r, dtype=float) - turbine.hub_radius, 0.0, length)
 
 
+SHAPE_SOURCES = ("auto", "elastodyn", "reference")
+
+
 def modal_structure(turbine: Turbine, load_points=None, tower_modes=DEFAULT_TOWER_MODES,
-                    gravity: float = GRAVITY) -> ModalStructure:
-    """Assumed-modes reduction of `turbine` (see module docstring)."""
+                    gravity: float = GRAVITY, shapes: str = "auto") -> ModalStructure:
+    """Assumed-modes reduction of `turbine` (see module docstring). shapes: "auto" (the
+    deck's ElastoDyn polynomials when given, else the reference modes), "elastodyn" or
+    "reference"."""
+    if shapes not in SHAPE_SOURCES:
+        raise InputError("shapes", shapes, f"one of {', '.join(SHAPE_SOURCES)}")
     if isinstance(turbine.n_blades, bool) or turbine.n_blades < 3:
         raise InputError("n_blades", turbine.n_blades, "3 or more blades (the rotor's rigid remainder is then "
                          "independent of azimuth)")
@@ -480,19 +484,26 @@ def modal_structure(turbine: Turbine, load_points=None, tower_modes=DEFAULT_TOWE
                          f"span positions from 0 to the blade length {length} m")
     deck_blade = all(n in turbine.blade_structure.mode_shapes for n in BLADE_MODES)
     deck_tower = all(n in turbine.tower.mode_shapes for n in tower_modes)
-    from_deck = deck_blade and deck_tower
+    from_deck = deck_blade and deck_tower and shapes != "reference"
+    if shapes == "elastodyn" and not from_deck:
+        raise InputError("shapes", shapes, "a turbine with ElastoDyn mode shapes for "
+                         f"{', '.join(BLADE_MODES + tuple(tower_modes))}")
     blade_modes, rigid, blade_grid, blade_m, notes = _blade_modes(turbine, from_deck)
 
     apex_height = turbine.apex_height if turbine.apex_height > 0 else turbine.hub_height - float(turbine.tower.height[-1])
     apex = np.array([turbine.overhang * math.cos(turbine.shaft_tilt), 0.0, apex_height])
-    top_matrix = _rigid_top(turbine, blade_modes, blade_grid, blade_m, apex)
-    shifted = _rigid_top(turbine, blade_modes, blade_grid, blade_m, apex, azimuth=0.37)
+    top_matrix = _rigid_top(turbine, blade_modes, rigid, apex)
+    shifted = _rigid_top(turbine, blade_modes, rigid, apex, azimuth=0.37)
     if np.max(np.abs(top_matrix - shifted)) > AZIMUTH_INVARIANCE_TOLERANCE * np.max(np.abs(top_matrix)):
         raise InputError("n_blades", turbine.n_blades, "equally spaced identical blades (azimuth-invariant rotor)")
+    # weights on the top: the blades' centre of mass lies on the shaft, upwind of the apex by
+    # the precone (s_b sin(precone) / m_b); their rigid inertia is in top_matrix
+    e_s = rotor_frame(turbine.shaft_tilt, 0.0)[0]
     blades_total = turbine.n_blades * rigid["m_b"]
+    rotor_cm = apex + rigid["s_b"] / rigid["m_b"] * math.sin(turbine.precone) * e_s
     top_masses = [(turbine.yaw_bearing_mass, np.zeros(3)),
                   (turbine.nacelle_mass, np.asarray(turbine.nacelle_cm, dtype=float)),
-                  (turbine.hub_mass + blades_total, apex)]
+                  (turbine.hub_mass, apex), (blades_total, rotor_cm)]
     towers, tower_grid, tower_m, sections = _tower_modes(turbine, tower_modes, from_deck, top_matrix, top_masses,
                                                          gravity)
 
