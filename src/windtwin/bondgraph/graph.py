@@ -228,13 +228,20 @@ class BondGraph:
     def causality_report(self):
         return self._analysis()[1]
 
-    def equations(self, cancel: bool = True):
+    def equations(self, cancel: bool = True, values: dict | None = None):
         """Symbolic state equations dx/dt = f(x, u), y = g(x, u) (`StateEquations`).
 
         cancel=False leaves the output expressions as substituted (no sympy `cancel` into one
-        fraction): much faster for large graphs evaluated numerically (lambdify, linearize)."""
+        fraction): much faster for large graphs evaluated numerically (lambdify, linearize).
+        values (parameter name -> number) puts the numbers into the elements and outputs
+        before the derivation: equations with numeric coefficients (parameters named in
+        `values` disappear; the rest, and the inputs, stay symbols), far cheaper for large
+        graphs than substituting afterwards. The values are not checked against the elements'
+        sign rules (use StateSpace.numeric or lambdify for that)."""
         from windtwin.bondgraph.equations import derive
         flat, cz = self._analysis()
+        if values is not None:
+            flat = _with_values(flat, values)
         return derive(flat, cz, cancel=cancel)
 
     def state_space(self):
@@ -250,6 +257,19 @@ class BondGraph:
     def to_dot(self, **kwargs) -> str:
         from windtwin.bondgraph.dot import graph_dot
         return graph_dot(self, **kwargs)
+
+
+def _with_values(flat: FlatGraph, values: dict) -> FlatGraph:
+    """A copy of the flat graph with parameter values substituted (elements and outputs)."""
+    subs = {sp.Symbol(name): sp.Float(float(value)) for name, value in values.items()}
+    elements = {}
+    for name, e in flat.elements.items():
+        new = e.copy(name)
+        if e.param is not None and e.kind not in ("Se", "Sf"):
+            new.param = e.param.xreplace(subs)
+        elements[name] = new
+    outputs = {name: expr.xreplace(subs) for name, expr in flat.outputs.items()}
+    return FlatGraph(flat.name, elements, list(flat.bonds), outputs, list(flat.order))
 
 
 def _rename(expr, prefix: str, signal_names) -> sp.Expr:
