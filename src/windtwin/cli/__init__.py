@@ -11,7 +11,8 @@ import argparse
 import importlib
 import sys
 
-from windtwin.errors import InputError, SimulationError
+from windtwin.errors import InputError, RecordingError, SimulationError
+from windtwin.terminal import closed_pipe
 
 # Module name in windtwin.cli -> the sub-commands it registers (kept in one place so that
 # `windtwin --help` lists them in a stable order).
@@ -21,9 +22,9 @@ COMMAND_MODULES = (
     "turbine_cmd",  # turbine, import
     "bem_cmd",      # bem
     "sim_cmd",      # steady, simulate, plot, study
+    "outputs_cmd",  # export, stats
     "bag_cmd",      # bag-info, bag-repair, bag-digest
-    "ros_cmd",      # up, record, replay
-    "ros_monitor_cmd",  # monitor, topics
+    "ros_cmd",      # up, record, replay, monitor, topics
 )
 
 
@@ -42,16 +43,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    # Over a file-size limit (ulimit -f) the kernel's SIGXFSZ would end the process at once;
+    # ignored, the write fails with EFBIG and the recording is finished as far as it fits.
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in Python's flush at exit
+        return code
+    except BrokenPipeError:
+        return closed_pipe()
     except InputError as exc:
         print(f"windtwin {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except RecordingError as exc:
+        print(f"windtwin {args.command}: {exc}", file=sys.stderr)
+        return 6
     except SimulationError as exc:
         print(f"windtwin {args.command}: run stopped: {exc}", file=sys.stderr)
         return 3

@@ -1,13 +1,68 @@
-"""`windtwin up`, `record` and `replay`: the ROS 2 twin from the command line (`bag-repair` is in bag_cmd).
+"""`windtwin up`, `record`, `replay`, `monitor` and `topics`: the ROS 2 twin from the command line.
 
-rclpy is imported only when one of these runs (the core never imports it); the work is done
-by `windtwin_ros.bringup`, `.recorder` and `.replay`.
+The work is done by the ROS package windtwin_ros, imported only when a command runs (the core
+never imports rclpy). `record`, `monitor`, `topics` and the play mode of `replay` take the
+options that windtwin_ros.commands defines for them and for the package's console scripts
+(`windtwin_record`, `windtwin_monitor`, `windtwin_replay`); `up` and `replay --drive` are
+bring-ups, defined here. Where windtwin_ros is not installed, those four commands are still
+listed and say what is missing when run.
 """
 
 from __future__ import annotations
 
+import argparse
+from types import ModuleType
+
+from windtwin.errors import InputError
+from windtwin.terminal import add_progress_arguments
+
 
 def register(sub) -> None:
+    _register_up(sub)
+    commands = _ros_commands()
+    helps = {"record": "record ROS topics to MCAP, like ros2 bag record",
+             "replay": "play an MCAP bag like ros2 bag play, or drive a live twin from it",
+             "monitor": "live dashboard of a running twin (or --foxglove: the Foxglove bridge)",
+             "topics": "live topic table: types, publishers, subscribers, measured rates"}
+    if commands is None:
+        for name, text in helps.items():
+            # no option prefix, no -h: every word after the command is taken, and running says why not
+            parser = sub.add_parser(name, help=text, prefix_chars="\x00", add_help=False)
+            parser.add_argument("args", nargs=argparse.REMAINDER)
+            parser.set_defaults(func=_ros_package_missing)
+        return
+    record = sub.add_parser("record", help=helps["record"])
+    replay = sub.add_parser("replay", help=helps["replay"])
+    monitor = sub.add_parser("monitor", help=helps["monitor"], description=commands.MONITOR_DESCRIPTION)
+    topics = sub.add_parser("topics", help=helps["topics"], description=commands.TOPICS_DESCRIPTION)
+    commands.add_record_arguments(record)
+    record.set_defaults(func=commands.run_record)
+    commands.add_play_arguments(replay)
+    _add_drive_arguments(replay)
+    replay.set_defaults(func=run_replay)
+    commands.add_monitor_arguments(monitor)
+    monitor.set_defaults(func=commands.run_monitor)
+    commands.add_topics_arguments(topics)
+    topics.set_defaults(func=commands.run_topics)
+
+
+def _ros_commands() -> ModuleType | None:
+    """windtwin_ros.commands (it imports no rclpy), or None when the ROS package is not installed."""
+    try:
+        from windtwin_ros import commands
+    except ModuleNotFoundError as exc:
+        if exc.name != "windtwin_ros":
+            raise
+        return None
+    return commands
+
+
+def _ros_package_missing(args=None) -> int:
+    raise InputError("ROS package", "windtwin_ros",
+                     "it installed (pip install -e ros_ws/src/windtwin_ros, or colcon build; docs/ros.md)")
+
+
+def _register_up(sub) -> None:
     p = sub.add_parser("up", help="bring the ROS 2 twin up (no ros2 launch needed), run it, stop it")
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
     p.add_argument("--layout", default="processes", choices=("processes", "single"),
@@ -16,74 +71,122 @@ def register(sub) -> None:
     p.add_argument("--turbines", type=int, help="N turbines in /wt1 .. /wtN")
     p.add_argument("--duration", type=float, help="simulated seconds (overrides the config)")
     p.add_argument("--pace", default="max", help="max, realtime or a factor of real time")
-    p.add_argument("--record", metavar="FILE.mcap", help="record every twin topic to this MCAP file")
+    p.add_argument("--record", metavar="FILE.mcap",
+                   help="record every twin topic to this MCAP file (default: the config's outputs.bag)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the run (default: the environment's)")
-    p.add_argument("--timeout", type=float, default=5.0, help="wall seconds a node waits for an input")
+    p.add_argument("--timeout", type=float, default=2.0,
+                   help="wall seconds a node waits for an input before it reports it missing (default 2)")
+    p.add_argument("--clock-topic", default="/clock",
+                   help="where the first turbine publishes simulated time ('' for none); a second twin on "
+                        "one domain needs its own")
     p.add_argument("--use-sim-time", action="store_true", help="nodes' clocks follow /clock")
     p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION",
-                   help="builder of the twin (default windtwin.cosim.twin:build_twin; "
+                   help="planner of the twin (default windtwin.cosim.plan:make_plan; "
                         "windtwin_ros.toy:build_toy_twin is a toy for plumbing tests)")
+    p.add_argument("--drive", nargs="+", metavar="ROLE:=SOURCE", default=[],
+                   help="run these nodes from a bag (wind:=run.mcap) or a live topic (wind:=/mast/wind, "
+                        "Vector3Stamped x = wind speed, m/s) instead of simulating them (docs/ros.md)")
+    p.add_argument("--paused", action="store_true",
+                   help="start held at t = 0: resume or step with the services {ns}/twin/resume, {ns}/twin/step")
+    p.add_argument("--wait-for-subscribers", type=_count, default=0, metavar="N",
+                   help="before the first step, wait until every topic of the twin has N subscribers besides "
+                        "the twin's own (an outside recorder started before up then gets every step)")
+    p.add_argument("--wait-for-node", action="append", default=[], metavar="NAME",
+                   help="before the first step, wait until node NAME (/ns/name or name) subscribes to every "
+                        "topic of the twin (repeatable)")
+    p.add_argument("--start-epoch", metavar="TIME",
+                   help="log time of stamp 0 in the recording: seconds since 1970, ISO 8601 "
+                        "(2024-06-01T12:00:00Z) or now (default: outputs.start_epoch, else 0)")
+    add_progress_arguments(p)
     p.set_defaults(func=run_up)
 
-    p = sub.add_parser("record", help="record ROS topics to MCAP, like ros2 bag record")
-    p.add_argument("topics", nargs="*", help="fully qualified topic names")
-    p.add_argument("-a", "--all", action="store_true", help="every topic, including those that appear later")
-    p.add_argument("-o", "--output", required=True, help="MCAP file to write")
-    p.add_argument("--wall-time", action="store_true", help="log time = receive time (default: simulated time)")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many wall seconds")
-    p.add_argument("--overwrite", action="store_true")
-    p.add_argument("--domain-id", type=int)
-    p.set_defaults(func=run_record)
 
-    p = sub.add_parser("replay", help="play an MCAP bag like ros2 bag play, or drive a live twin from it")
-    p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0)
-    p.add_argument("--loop", action="store_true")
-    p.add_argument("--topics", nargs="+")
-    p.add_argument("--start-offset", type=float, default=0.0, help="seconds after the bag's first message")
-    p.add_argument("--clock", action="store_true", help="publish /clock from the log time")
-    p.add_argument("--drive", nargs="+", choices=("wind", "controller"),
-                   help="run the twin with these nodes played from the bag (lockstep)")
-    p.add_argument("--config", help="configuration of the driven twin")
-    p.add_argument("--layout", default="processes", choices=("processes", "single"))
-    p.add_argument("--duration", type=float)
-    p.add_argument("--record", metavar="FILE.mcap", help="record the driven twin")
-    p.add_argument("--domain-id", type=int)
-    p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION")
-    p.set_defaults(func=run_replay)
+def _count(text: str) -> int:
+    from windtwin_ros.commands import whole_number
+
+    return whole_number(text)
+
+
+def _add_drive_arguments(p) -> None:
+    """The options of `windtwin replay --drive`, after those of play mode."""
+    p.add_argument("--drive", nargs="+", metavar="ROLE[:=TOPIC]",
+                   help="run the twin with these nodes (wind, controller) played from the bag in lockstep, "
+                        "or fed by a live topic (ROLE:=TOPIC)")
+    p.add_argument("--config", help="configuration of the driven twin (default: the embedded default)")
+    p.add_argument("--layout", default="processes", choices=("processes", "single"),
+                   help="one process per simulated node, or every node in this process")
+    p.add_argument("--duration", type=float,
+                   help="simulated seconds (default: as long as the bag has the driven topics)")
+    p.add_argument("--record", metavar="FILE.mcap", help="record the driven twin (default: outputs.bag)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --record file")
+    p.add_argument("--twin-factory", default="", metavar="MODULE:FUNCTION",
+                   help="planner of the twin (as for windtwin up)")
+
+
+def _bringup():
+    """windtwin_ros.bringup, with one clear error where ROS or the ROS package is missing."""
+    commands = _ros_commands()
+    if commands is None:
+        _ros_package_missing()
+    commands.require_rclpy()
+    from windtwin_ros import bringup
+
+    return bringup
+
+
+def parse_drive(items: list[str], bag: str | None = None) -> dict[str, str]:
+    """{role: source} of `--drive ROLE:=SOURCE ...` (a bare ROLE plays from `bag`)."""
+    from windtwin.cosim.wiring import TWIN_WIRING
+
+    drive = {}
+    for item in items:
+        role, sep, source = item.partition(":=")
+        if not sep:
+            if bag is None:
+                raise InputError("--drive", item, "ROLE:=SOURCE (a bag FILE.mcap or a live topic /ns/name)")
+            source = bag
+        if role not in TWIN_WIRING.node_names or not source:
+            raise InputError("--drive", item, f"ROLE:=SOURCE with ROLE one of {', '.join(TWIN_WIRING.node_names)}")
+        drive[role] = source
+    return drive
+
+
+def _start_epoch(text: str | None) -> int | None:
+    if text is None:
+        return None
+    from windtwin.cosim.config.sections import start_epoch_ns
+
+    return start_epoch_ns(text, "--start-epoch")
 
 
 def run_up(args) -> int:
-    from windtwin_ros.bringup import run
+    from windtwin.terminal import Progress
 
-    summary = run(args.config, layout=args.layout, namespace=args.namespace, duration=args.duration,
-                  pace=args.pace, record=args.record, turbines=args.turbines, domain_id=args.domain_id,
-                  timeout_s=args.timeout, overwrite=args.overwrite, use_sim_time=args.use_sim_time,
-                  twin_factory=args.twin_factory)
+    bringup = _bringup()
+    waits = bringup.Waits(args.wait_for_subscribers, tuple(args.wait_for_node), args.paused)
+    summary = bringup.run(
+        args.config, layout=args.layout, namespace=args.namespace, duration=args.duration, pace=args.pace,
+        record=args.record, turbines=args.turbines, domain_id=args.domain_id, timeout_s=args.timeout,
+        overwrite=args.overwrite, use_sim_time=args.use_sim_time, twin_factory=args.twin_factory,
+        clock_topic=args.clock_topic, drive=parse_drive(args.drive), waits=waits,
+        start_epoch=_start_epoch(args.start_epoch), progress=Progress("up", enabled=args.progress))
     return summary.exit_code
 
 
-def run_record(args) -> int:
-    from windtwin_ros.recorder import record
-
-    counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
-                    duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id)
-    print(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {args.output}")
-    return 0
-
-
 def run_replay(args) -> int:
-    if args.drive:
-        from windtwin_ros.bringup import run
+    from windtwin_ros.commands import bag_argument, run_play
 
-        summary = run(args.config, layout=args.layout, duration=args.duration, record=args.record,
-                      domain_id=args.domain_id, drive={role: args.bag for role in args.drive},
-                      twin_factory=args.twin_factory)
-        return summary.exit_code
-    from windtwin_ros.replay import play
+    if not args.drive:
+        return run_play(args)
+    from windtwin.terminal import Progress
+    from windtwin_ros.replay import drive_duration
 
-    n = play(args.bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
-             clock=args.clock, domain_id=args.domain_id)
-    print(f"published {n} messages from {args.bag}")
-    return 0
+    bag = bag_argument(args)
+    drive = parse_drive(args.drive, bag)
+    duration = drive_duration(drive, args.duration)
+    summary = _bringup().run(args.config, layout=args.layout, duration=duration, record=args.record,
+                             domain_id=args.domain_id, drive=drive, twin_factory=args.twin_factory,
+                             overwrite=args.overwrite, waits=_bringup().Waits(args.wait_for_subscribers),
+                             progress=Progress("replay --drive", enabled=args.progress))
+    return summary.exit_code

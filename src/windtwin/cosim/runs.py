@@ -12,81 +12,124 @@ from pathlib import Path
 
 import numpy as np
 
+from windtwin.cosim.diagnostics import ERROR, OK, diagnostics_payload, status
 from windtwin.cosim.master import Master, RunResult
-from windtwin.cosim.topics import (
-    AERO, CONTROL, DIAGNOSTIC_ARRAY, DIAGNOSTICS, DRIVETRAIN, ROTOR, TOWER, WIND, split_stamp,
-)
-from windtwin.cosim.twin import build_twin
+from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
+from windtwin.errors import RecordingError
+
+WIND, AERO, ROTOR = "wind/inflow", "aero/loads", "rotor/state"
+DRIVETRAIN, TOWER, CONTROL = "drivetrain/state", "tower/state", "control/command"
 
 
-def diagnostics_message(stamp_ns: int, namespace: str, node: str, audits: dict, steps: int, level: int = 0,
-                        message: str = "running") -> dict:
-    values = [{"key": "steps", "value": str(steps)}]
+def master_diagnostics(stamp_ns: int, namespace: str, audits: dict, steps: int, level: int = OK,
+                       message: str = "running") -> bytes:
+    """The offline master's diagnostics: steps done and the energy residual of each bond."""
+    values = {"steps": steps}
     for name, audit in audits.items():
-        values.append({"key": f"energy_residual_j/{name}", "value": repr(float(audit.energy_residual))})
-    return {
-        "header": {"stamp": split_stamp(stamp_ns), "frame_id": ""},
-        "status": [{
-            "level": level,
-            "name": f"{namespace.rstrip('/')}/{node}",
-            "message": message,
-            "hardware_id": "windtwin",
-            "values": values,
-        }],
-    }
+        values[f"energy_residual_j/{name}"] = repr(float(audit.energy_residual))
+    return diagnostics_payload(stamp_ns, [status(f"{namespace.rstrip('/')}/master", level, message, values)])
 
 
-def simulate(config: dict, bag_path: str | Path | None, progress=None) -> tuple[RunResult, object]:
-    """Run the offline twin for the configured duration; write the bag if bag_path is given."""
-    from windtwin.bag.cdr import encode
+class EpochWriter:
+    """A bag writer whose log and publish times start at `epoch_ns` (the run configuration's
+    `outputs.start_epoch`); the header stamps in the payloads stay simulated time."""
 
-    twin = build_twin(config)
-    master = Master(twin)
+    def __init__(self, writer, epoch_ns: int):
+        self.writer, self.epoch_ns = writer, int(epoch_ns)
+
+    def write(self, topic: str, payload: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        self.writer.write(topic, payload, log_time_ns + self.epoch_ns, publish + self.epoch_ns)
+
+    def __getattr__(self, name):
+        return getattr(self.writer, name)
+
+
+def simulate(config, bag_path: str | Path | None, progress=None, keep_history: bool = True,
+             overwrite: bool = False):
+    """Run the offline twin of one turbine for the configured duration (the bag written if
+    bag_path is given); returns (RunResult, Twin). See `simulate_farm` for several."""
+    return simulate_farm(config, bag_path, progress, keep_history, overwrite)[0]
+
+
+def simulate_farm(config, bag_path: str | Path | None, progress=None,
+                  keep_history: bool = True, overwrite: bool = False) -> list[tuple[RunResult, object]]:
+    """Run every turbine of the configuration (`turbines:`, or the one) offline, stamp by stamp,
+    into one bag: the same topics, bytes and diagnostics as the live twin. Plans come from the
+    plan cache (`windtwin.cosim.plan.cached_plan`), so a farm of like turbines plans once.
+    An existing bag is replaced only with `overwrite`; log times start at `outputs.start_epoch`.
+    Returns [(RunResult, Twin)] per turbine; a turbine that stops leaves the others running."""
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.master import run_farm
+    from windtwin.cosim.plan import cached_plan
+
+    config = load_config(config)
+    twins = [cached_plan(cfg).twin() for cfg in config.farm()]
+    masters = [Master(twin) for twin in twins]
     writer = None
     if bag_path is not None:
         from windtwin.bag.writer import BagWriter
 
         Path(bag_path).parent.mkdir(parents=True, exist_ok=True)
-        writer = BagWriter(str(bag_path))
-    diag_topic = master.topic(DIAGNOSTICS)
-    steps_per_s = max(1, round(1e9 / twin.step_ns))
+        writer = BagWriter(str(bag_path), overwrite=overwrite)
+        if config.outputs.start_epoch:
+            writer = EpochWriter(writer, config.outputs.start_epoch)
+    first = twins[0]
+    steps_per_s = max(1, round(1e9 / first.step_ns))
 
-    def on_step(k: int, audits: dict) -> None:
-        if progress is not None:
-            progress(k, twin.n_steps)
+    def on_step(i: int, k: int, audits: dict) -> None:
+        if progress is not None and i == 0:
+            progress(k, first.n_steps)
         if writer is not None and k > 0 and k % steps_per_s == 0:
-            msg = diagnostics_message(k * twin.step_ns, twin.namespace, "master", audits, k)
-            writer.write(diag_topic, encode(DIAGNOSTIC_ARRAY, msg), k * twin.step_ns)
+            twin = twins[i]
+            writer.write(masters[i].topic(DIAGNOSTICS_TOPIC),
+                         master_diagnostics(k * twin.step_ns, twin.namespace, audits, k), k * twin.step_ns)
 
+    results: list[RunResult] = []
     try:
         if writer is not None:
-            writer.add_topic(diag_topic, DIAGNOSTIC_ARRAY)
-        result = master.run(twin.n_steps, writer=writer, on_step=on_step)
-        if writer is not None and result.stopped is not None:
-            stamp = result.steps * twin.step_ns
-            msg = diagnostics_message(stamp, twin.namespace, "master", result.audits, result.steps, 2,
-                                      str(result.stopped))
-            writer.write(diag_topic, encode(DIAGNOSTIC_ARRAY, msg), stamp)
+            for master in masters:
+                writer.add_topic(master.topic(DIAGNOSTICS_TOPIC), DIAGNOSTIC_ARRAY)
+        results = run_farm(masters, first.n_steps, writer, on_step, keep_history)
+        for master, twin, result in zip(masters, twins, results):
+            if writer is not None and result.stopped is not None and writer.failure is None:
+                stamp = result.steps * twin.step_ns
+                try:
+                    writer.write(master.topic(DIAGNOSTICS_TOPIC),
+                                 master_diagnostics(stamp, twin.namespace, result.audits, result.steps, ERROR,
+                                                    str(result.stopped)), stamp)
+                except RecordingError as exc:  # the last diagnostics did not fit either
+                    result.stopped = exc
+        if writer is not None and writer.failure is None:
+            try:
+                writer.close()
+            except RecordingError as exc:
+                for result in results:
+                    result.stopped = result.stopped or exc
     finally:
-        if writer is not None:
+        if writer is not None and not writer.closed:
             writer.close()
-    return result, twin
+    return list(zip(results, twins))
 
 
 # -- reading a bag back ---------------------------------------------------------------------
 def bag_series(path: str | Path, namespace: str | None = None) -> dict[str, np.ndarray]:
     """Time series of the contract topics in a windtwin bag (offline or recorded live)."""
-    from windtwin.bag.cdr import decode
+    from windtwin.bag.cdr import decode, stamp_ns
     from windtwin.bag.reader import read_messages
 
     rows: dict[str, list] = {}
+    epoch = None  # log time of simulated time 0 (a bag's start epoch, outputs.start_epoch)
     for topic, type_name, log_time, payload in read_messages(str(path)):
         ns, _, rel = topic.lstrip("/").partition("/")
         if namespace is not None and ns != namespace.strip("/"):
             continue
-        if rel not in (WIND, AERO, ROTOR, DRIVETRAIN, TOWER, CONTROL, DIAGNOSTICS):
+        if rel not in (WIND, AERO, ROTOR, DRIVETRAIN, TOWER, CONTROL, DIAGNOSTICS_TOPIC):
             continue
-        rows.setdefault(rel, []).append((log_time, decode(type_name, payload)))
+        msg = decode(type_name, payload)
+        if epoch is None and rel != DIAGNOSTICS_TOPIC:
+            epoch = log_time - stamp_ns(msg["header"]["stamp"])
+        rows.setdefault(rel, []).append((log_time - (epoch or 0), msg))
     out: dict[str, np.ndarray] = {}
 
     def js(rel, name, field):
@@ -116,9 +159,9 @@ def bag_series(path: str | Path, namespace: str | None = None) -> dict[str, np.n
             tips.append(v)
         out["t_tip"] = t
         out["blade_tip_flap"] = np.mean(tips, axis=0) if tips else np.array([])
-    if DIAGNOSTICS in rows:
+    if DIAGNOSTICS_TOPIC in rows:
         t, e = [], []
-        for stamp, msg in rows[DIAGNOSTICS]:
+        for stamp, msg in rows[DIAGNOSTICS_TOPIC]:
             total = 0.0
             found = False
             for status in msg["status"]:

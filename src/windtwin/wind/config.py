@@ -1,6 +1,7 @@
 """Build a wind input from a configuration mapping (the `wind:` block of a run file).
 
-`from_config({"type": ..., ...}, hub_height, rotor_diameter)`. Types and their keys (SI units;
+`from_config({"type": ..., ...}, hub_height, rotor_diameter)`; `parse(mapping)` only checks it
+(the run configuration's wind section calls it when it loads). Types and their keys (SI units;
 defaults in brackets):
 
 - steady: speed
@@ -12,11 +13,18 @@ defaults in brackets):
 - ews: speed, t_start [0], period [12], sign [+1], orientation [vertical], iec keys
 - ntm, etm: speed, seed [0], duration [600], dt [0.05], random_amplitudes [false],
   scale_to_sigma [false], iec keys
-- file: path, format [from the extension: csv | hh], time_column, speed_column
+- file: path, format [from the extension: csv | hh | bts], time_column, speed_column (csv)
 
 IEC keys: iec_class ['I'] ('I', 'II', 'III'), turbulence_category ['B'] ('A+', 'A', 'B', 'C'),
-v_ref and i_ref (override the class tables, for class S). A key that the type does not use
-is an error, so a misspelt key never goes unnoticed.
+v_ref and i_ref (override the class tables, for class S). Every type but a TurbSim field
+also takes shear_exponent [0], the power-law exponent of the vertical profile with the hub
+height as reference (InflowWind's PLExp with RefHt); it shapes the field over the rotor
+(`field_from_config`), not the rotor-effective speed, which stays the hub-height speed. A
+key that the type does not use is an error, so a misspelt key never goes unnoticed.
+
+`from_config` gives the rotor-effective input (a `WindInput`): for a TurbSim field
+(format bts) the velocity averaged over the rotor disc (`RotorAverage`). `field_from_config`
+gives the wind over the rotor (a `WindField`, see `windtwin.wind.field`).
 """
 
 from __future__ import annotations
@@ -24,9 +32,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
+import numpy as np
+
 from windtwin.errors import InputError
 from windtwin.wind.base import Ramp, Steady, Step, WindInput, require_finite
+from windtwin.wind.field import RotorAverage, UniformField, UniformWindFileField, WindField
 from windtwin.wind.files import FileWind
+from windtwin.wind.full_field import FullField
 from windtwin.wind.iec import (ExtremeCoherentGustDirectionChange, ExtremeDirectionChange,
                                ExtremeOperatingGust, ExtremeWindShear, IECSite)
 from windtwin.wind.turbulence import extreme_turbulence, normal_turbulence
@@ -45,6 +57,9 @@ KEYS = {
     "etm": {"speed", "seed", "duration", "dt", "random_amplitudes", "scale_to_sigma"} | IEC_KEYS,
     "file": {"path", "format", "time_column", "speed_column"},
 }
+KEYS = {kind: keys | {"shear_exponent"} for kind, keys in KEYS.items()}
+FILE_FORMATS = ("csv", "hh", "wnd", "bts")
+PERIODS = {"eog": 10.5, "ecd": 10.0, "edc": 6.0, "ews": 12.0}  # default gust periods (s)
 REQUIRED = {"steady": {"speed"}, "step": {"speed", "final_speed"},
             "ramp": {"speed", "final_speed"}, "file": {"path"}}
 
@@ -55,9 +70,13 @@ def _flag(field: str, value: object) -> bool:
     raise InputError(field, value, "true or false")
 
 
-def from_config(config: Mapping[str, object], hub_height: float, rotor_diameter: float,
-                base_dir: str | Path | None = None) -> WindInput:
-    """The wind input the mapping describes; relative file paths resolve against base_dir."""
+def parse(config: Mapping[str, object]) -> tuple[str, dict]:
+    """The wind type and its checked values (defaults filled in), without building anything.
+
+    Checks what can be checked without the turbine: the type, that every key belongs to it,
+    the required keys, numbers finite and in range, flags, the seed. The IEC class and
+    category letters are checked when the input is built (`IECSite.from_class`).
+    """
     if not isinstance(config, Mapping):
         raise InputError("wind", config, "a mapping with a 'type' key")
     kind = str(config.get("type", "")).strip().lower()
@@ -77,46 +96,131 @@ def from_config(config: Mapping[str, object], hub_height: float, rotor_diameter:
         return require_finite(f"wind.{key}", c.get(key, default), **checks)
 
     if kind == "steady":
-        return Steady(num("speed", nonnegative=True))
-    if kind == "step":
-        return Step(num("speed", nonnegative=True), num("final_speed", nonnegative=True),
-                    num("t_start", 0.0))
-    if kind == "ramp":
-        return Ramp(num("speed", nonnegative=True), num("final_speed", nonnegative=True),
-                    num("t_start", 0.0), num("duration", 10.0, positive=True))
+        return kind, {"speed": num("speed", nonnegative=True), **({} if "shear_exponent" not in c else
+                                                                  {"shear_exponent": num("shear_exponent")})}
+    if kind in ("step", "ramp"):
+        values = {"speed": num("speed", nonnegative=True),
+                  "final_speed": num("final_speed", nonnegative=True), "t_start": num("t_start", 0.0)}
+        if kind == "ramp":
+            values["duration"] = num("duration", 10.0, positive=True)
+        if "shear_exponent" in c:
+            values["shear_exponent"] = num("shear_exponent")
+        return kind, values
+    shear = {} if "shear_exponent" not in c else {"shear_exponent": num("shear_exponent")}
     if kind == "file":
-        path = Path(str(c["path"]))
-        if base_dir is not None and not path.is_absolute():
-            path = Path(base_dir) / path
-        fmt = c.get("format")
-        return FileWind.from_file(path, None if fmt is None else str(fmt),
-                                  c.get("time_column"), c.get("speed_column"))  # type: ignore[arg-type]
+        return kind, {"path": str(c["path"]), "format": _file_format(c),
+                      "time_column": c.get("time_column"), "speed_column": c.get("speed_column"), **shear}
 
-    site = IECSite.from_class(
-        str(c.get("iec_class", "I")), str(c.get("turbulence_category", "B")),
-        hub_height=hub_height, rotor_diameter=rotor_diameter,
-        v_ref=None if "v_ref" not in c else num("v_ref", positive=True),
-        i_ref=None if "i_ref" not in c else num("i_ref", positive=True))
-    speed = num("speed", positive=True)
-    if kind == "eog":
-        return ExtremeOperatingGust(site, speed, num("t_start", 0.0), num("period", 10.5))
-    if kind == "ecd":
-        return ExtremeCoherentGustDirectionChange(speed, num("t_start", 0.0), num("period", 10.0),
-                                                  num("sign", 1.0), num("gust", 15.0))
-    if kind == "edc":
-        return ExtremeDirectionChange(site, speed, num("t_start", 0.0), num("period", 6.0),
-                                      num("sign", 1.0))
-    if kind == "ews":
-        return ExtremeWindShear(site, speed, num("t_start", 0.0), num("period", 12.0),
-                                num("sign", 1.0), str(c.get("orientation", "vertical")))
+    values = {"iec_class": str(c.get("iec_class", "I")),
+              "turbulence_category": str(c.get("turbulence_category", "B")),
+              "v_ref": None if "v_ref" not in c else num("v_ref", positive=True),
+              "i_ref": None if "i_ref" not in c else num("i_ref", positive=True),
+              "speed": num("speed", positive=True)}
+    if "shear_exponent" in c:
+        values["shear_exponent"] = num("shear_exponent")
+    if kind in ("eog", "ecd", "edc", "ews"):
+        values.update(t_start=num("t_start", 0.0), period=num("period", PERIODS[kind]))
+        if kind != "eog":
+            values["sign"] = num("sign", 1.0)
+        if kind == "ecd":
+            values["gust"] = num("gust", 15.0)
+        if kind == "ews":
+            values["orientation"] = str(c.get("orientation", "vertical"))
+        return kind, values
     seed = c.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError("wind.seed", seed, "an integer >= 0")
-    options = dict(seed=seed, duration=num("duration", 600.0, positive=True),
-                   dt=num("dt", 0.05, positive=True),
-                   random_amplitudes=_flag("wind.random_amplitudes",
-                                           c.get("random_amplitudes", False)),
-                   scale_to_sigma=_flag("wind.scale_to_sigma", c.get("scale_to_sigma", False)))
+    values.update(seed=seed, duration=num("duration", 600.0, positive=True),
+                  dt=num("dt", 0.05, positive=True),
+                  random_amplitudes=_flag("wind.random_amplitudes", c.get("random_amplitudes", False)),
+                  scale_to_sigma=_flag("wind.scale_to_sigma", c.get("scale_to_sigma", False)))
+    return kind, values
+
+
+def _file_format(c: dict[str, object]) -> str:
+    fmt = c.get("format")
+    fmt = (Path(str(c["path"])).suffix.lstrip(".") if fmt is None else str(fmt)).lower()
+    if fmt not in FILE_FORMATS:
+        raise InputError("wind.format", fmt or c["path"],
+                         "'csv', 'hh' or 'bts' (from the file extension or the 'format' key)")
+    if fmt == "bts":
+        for key in ("time_column", "speed_column", "shear_exponent"):
+            if key in c:
+                raise InputError(f"wind.{key}", c[key], "no such key for a TurbSim field "
+                                 "(format bts: its grid carries the wind profile)")
+    return fmt
+
+
+def _path(c: dict[str, object], base_dir: str | Path | None) -> Path:
+    path = Path(str(c["path"]))
+    if base_dir is not None and not path.is_absolute():
+        path = Path(base_dir) / path
+    return path
+
+
+def _full_field(c: dict[str, object], base_dir: str | Path | None, hub_height: float,
+                rotor_diameter: float) -> FullField:
+    """The TurbSim field, checked to cover the rotor disc."""
+    field = FullField.from_file(str(_path(c, base_dir)))
+    field.disc_series(np.array([0.0, 0.0, hub_height]), 0.5 * rotor_diameter)
+    return field
+
+
+def from_config(config: Mapping[str, object], hub_height: float, rotor_diameter: float,
+                base_dir: str | Path | None = None) -> WindInput:
+    """The rotor-effective wind input the mapping describes; relative file paths resolve
+    against base_dir. For a TurbSim field the velocity averaged over the rotor disc."""
+    kind, v = parse(config)
+    if kind == "file" and v["format"] == "bts":
+        field = _full_field(v, base_dir, hub_height, rotor_diameter)
+        return RotorAverage(field, hub_height, 0.5 * rotor_diameter)
+    return _uniform_input(kind, v, hub_height, rotor_diameter, base_dir)
+
+
+def field_from_config(config: Mapping[str, object], hub_height: float, rotor_diameter: float,
+                      base_dir: str | Path | None = None) -> WindField:
+    """The wind over the rotor the mapping describes (ground frame of `windtwin.wind.field`).
+
+    A TurbSim file gives its full field; a .hh file InflowWind's uniform wind with every
+    column; any other input a `UniformField` with the power law of `shear_exponent`."""
+    kind, v = parse(config)
+    shear = v.get("shear_exponent", 0.0)
+    if kind == "file" and v["format"] == "bts":
+        return _full_field(v, base_dir, hub_height, rotor_diameter)
+    wind = _uniform_input(kind, v, hub_height, rotor_diameter, base_dir)
+    if isinstance(wind, FileWind) and wind.hh_columns is not None:
+        if shear != 0.0 and np.any(wind.hh_columns["vert_shear"] != 0.0):
+            raise InputError("wind.shear_exponent", shear,
+                             "no shear exponent: the .hh file has its own vertical shear "
+                             "column; set the exponent in one place")
+        return UniformWindFileField(wind, hub_height, rotor_diameter, shear)
+    return UniformField(wind, hub_height, shear)
+
+
+def _uniform_input(kind: str, v: dict, hub_height: float, rotor_diameter: float,
+                   base_dir: str | Path | None) -> WindInput:
+    """The WindInput of checked values (`parse`)."""
+    if kind == "steady":
+        return Steady(v["speed"])
+    if kind == "step":
+        return Step(v["speed"], v["final_speed"], v["t_start"])
+    if kind == "ramp":
+        return Ramp(v["speed"], v["final_speed"], v["t_start"], v["duration"])
+    if kind == "file":
+        return FileWind.from_file(_path(v, base_dir), v["format"], v["time_column"], v["speed_column"])
+
+    site = IECSite.from_class(v["iec_class"], v["turbulence_category"], hub_height=hub_height,
+                              rotor_diameter=rotor_diameter, v_ref=v["v_ref"], i_ref=v["i_ref"])
+    speed = v["speed"]
+    if kind == "eog":
+        return ExtremeOperatingGust(site, speed, v["t_start"], v["period"])
+    if kind == "ecd":
+        return ExtremeCoherentGustDirectionChange(speed, v["t_start"], v["period"], v["sign"], v["gust"])
+    if kind == "edc":
+        return ExtremeDirectionChange(site, speed, v["t_start"], v["period"], v["sign"])
+    if kind == "ews":
+        return ExtremeWindShear(site, speed, v["t_start"], v["period"], v["sign"], v["orientation"])
+    options = {key: v[key] for key in ("seed", "duration", "dt", "random_amplitudes", "scale_to_sigma")}
     if kind == "ntm":
         return normal_turbulence(site, speed, **options)
     return extreme_turbulence(site, speed, **options)

@@ -1,14 +1,20 @@
 """Launchless bring-up of the twin: `windtwin up` and `windtwin_ros.bringup.run(...)`.
 
-Starts the six nodes of each turbine either as processes (one per node, each with
-`--ros-args -r __node:=... -r __ns:=... --params-file ...`) or all in this process on one
-executor, optionally records every twin topic, waits until the run ends and stops the way
-`ros2 launch` does: SIGINT, SIGTERM after 5 s, SIGKILL after 5 s more. A supervisor node in
-this process follows /clock and the diagnostics and returns a `Summary`.
+Plans every turbine once (`windtwin.cosim.plan`, cached), then starts the nodes of each
+turbine either as processes (one per node: `--ros-args -r __node:=... -r __ns:=... -p ...`,
+the plan on its standard input, so nothing is written to disk) or all in this process on one
+executor, optionally records every twin topic, and supervises the run: it reports its phases
+(planned, spawned, discovered, running) as they happen and a fault the moment it is seen (a
+node that exits, a node's ERROR or STALE diagnostics, a recording that cannot go on), then
+stops the nodes (SIGTERM, SIGKILL after 5 s) and prints the `Summary`.
 
-Faults end the run with a non-zero status and a finished bag: a node that dies or hangs makes
-its neighbours report the missing topic after `timeout_s` (exit 4); a rejected input (NaN,
-out of range) stops the run (exit 3); SIGINT or SIGTERM stop it (exit 130).
+Before its nodes may start, the supervisor looks at the domain: another publisher of its clock
+topic or a node under one of its nodes' names (another twin) refuses the run (exit 2). Its
+nodes' start barriers wait for its subscriptions, so none steps before that look.
+
+Exit status: 0 done, 2 refused, 3 an input rejected (NaN, out of range), 4 a node missing or
+stalled, 5 tampered with (a foreign publisher on a twin topic, `windtwin_ros.guard`), 6
+recording failed (disk full, file-size limit), 130 stopped by SIGINT or SIGTERM.
 
 Discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the
 environment says otherwise) and `domain_id` isolates runs from each other.
@@ -16,20 +22,25 @@ environment says otherwise) and `domain_id` isolates runs from each other.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import yaml
-
-from windtwin.cosim.topics import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS, NODE_ORDER, PUBLISHES, TOPIC_TYPES
+from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
+from windtwin_ros.control import CONTROL_TOPIC, pacer_role
+from windtwin_ros.dds import PROFILE_VARIABLE
+from windtwin_ros.params import PLAN_ON_STDIN
+
+if TYPE_CHECKING:
+    from windtwin.cosim.config import RunConfig
 
 LAYOUTS = ("processes", "single")
 STOP_GRACE_S = 5.0
@@ -51,6 +62,8 @@ class Summary:
     residuals: dict[str, float] = field(default_factory=dict)
     statuses: dict[str, dict] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
+    phases: dict[str, float] = field(default_factory=dict)  # phase -> wall seconds after the start
+    resets: int = 0  # runs begun again by a reset (windtwin_ros.control); steps count the last run
 
     @property
     def sim_time_s(self) -> float:
@@ -84,71 +97,54 @@ class Summary:
             "(wind node; 0 when not paced)",
             f"bag {self.bag or '(not recorded)'}",
         ]
+        if self.resets:
+            lines.insert(2, f"reset {self.resets} time(s): the steps are those of the last run")
         lines += [f"problem: {p}" for p in self.problems]
         lines.append(f"exit status {self.exit_code}")
         return "\n".join(lines)
 
 
-def _read_config(config) -> dict:
-    if config is None:
-        return {}
-    if isinstance(config, dict):
-        return dict(config)
-    path = Path(config)
-    if not path.is_file():
-        raise InputError("--config", str(path), "an existing YAML file")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError:
-        raise InputError("--config", str(path), "a valid YAML file") from None
-    if not isinstance(data, dict):
-        raise InputError("--config", str(path), "a YAML mapping")
-    return data
+@dataclass
+class BringUp:
+    """What a bring-up runs: one configuration per turbine, and the bag to record (or None)."""
+
+    turbines: list[RunConfig]  # one per turbine, each with its namespace
+    record: str | None
+
+    @property
+    def namespaces(self) -> list[str]:
+        return [turbine.namespace for turbine in self.turbines]
 
 
 def plan_turbines(config=None, *, namespace: str | None = None, turbines: int | None = None,
-                  duration: float | None = None, twin_factory: str = "") -> list[tuple[str, dict]]:
-    """[(namespace, configuration)] of the turbines of a bring-up.
+                  duration: float | None = None, record: str | None = None, overwrite: bool = False,
+                  twin_factory: str = "") -> BringUp:
+    """The turbines and the recording of a bring-up (`windtwin.cosim.config.load_config`).
 
-    The config key `turbines` is a number (copies in /wt1, /wt2, ...) or a list of mappings,
-    each with an optional `namespace` and keys merged over the rest of the config.
+    config: a YAML path, a mapping, a RunConfig or None; its `turbines:` is a number (copies in
+    /wt1, /wt2, ...) or a list of mappings, each laid over the rest of the configuration.
+    record: the bag to write, else the configuration's `outputs.bag`, else none.
     """
-    from windtwin.cosim.config import DEFAULTS, make_config
+    from windtwin.cosim.config import load_config
 
-    base = _read_config(config)
-    spec = base.pop("turbines", None)
-    if turbines is not None:
-        spec = turbines
-    if duration is not None:
-        if not duration > 0:
-            raise InputError("--duration", duration, "a positive number of seconds")
-        base["duration_s"] = float(duration)
-    if spec is None:
-        entries = [{"namespace": namespace or base.get("namespace", "/wt1")}]
-    elif isinstance(spec, int) and not isinstance(spec, bool) and spec >= 1:
-        entries = [{"namespace": f"/wt{i}"} for i in range(1, spec + 1)]
-    elif isinstance(spec, list) and spec and all(isinstance(e, dict) for e in spec):
-        entries = [dict(e) for e in spec]
-        for i, e in enumerate(entries, 1):
-            e.setdefault("namespace", f"/wt{i}")
-    else:
-        raise InputError("turbines", spec, "a number >= 1 or a list of mappings")
-    plans = []
-    for entry in entries:
-        cfg = _deep_merge(base, entry)
-        cfg = _deep_merge(DEFAULTS, cfg) if twin_factory else make_config(cfg)
-        plans.append((cfg["namespace"], cfg))
-    names = [ns for ns, _ in plans]
-    if len(set(names)) != len(names):
-        raise InputError("turbines", names, "distinct namespaces")
-    return plans
+    extensions = ()
+    if twin_factory:
+        from windtwin.cosim.plan import import_object
+
+        extensions = getattr(import_object(twin_factory, "--twin-factory"), "config_sections", ())
+    cfg = load_config(config, duration_s=duration, namespace=namespace, turbines=turbines,
+                      extensions=extensions)
+    flag = "--record" if record else "outputs.bag"
+    record = str(record) if record else cfg.outputs.bag
+    if record and Path(record).exists() and not overwrite:
+        raise InputError(flag, record, "a file that does not exist yet (or --overwrite)")
+    return BringUp(cfg.farm(), record)
 
 
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = dict(base)
-    for key, value in over.items():
-        out[key] = _deep_merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
+# Numeric libraries start a thread per core in every process; six node processes on two cores
+# then fight each other (building the twin took 12-26 s per node that way, 1.7-1.9 s with one
+# thread, ros2-on-pypi.md). One thread per node process unless the environment says otherwise.
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def ros_env(domain_id: int | None) -> dict[str, str]:
@@ -157,69 +153,181 @@ def ros_env(domain_id: int | None) -> dict[str, str]:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env["PYTHONUNBUFFERED"] = "1"
-    return env
+    for name in THREAD_VARIABLES:
+        env.setdefault(name, "1")
+    from windtwin_ros.dds import restrict_to_loopback
+
+    return restrict_to_loopback(env)
 
 
 class _Supervisor:
-    """Follows /clock and the diagnostics of every turbine (a plain node in this process)."""
+    """Follows each turbine's pacing topic and diagnostics (a plain node in this process).
 
-    def __init__(self, context, namespaces):
+    Steps and wall time come from the turbine's own pacing topic ({ns}/wind/inflow for the
+    twin), never from /clock, which any other simulator on the domain may publish too.
+    """
+
+    def __init__(self, context, paced: dict[str, tuple[str, str]]):
         from rclpy.node import Node
-
-        from windtwin_ros.qos import message_class, twin_qos
 
         self.node = Node("windtwin_bringup", context=context)
         self.statuses: dict[str, dict] = {}
-        self.first_clock = None
-        self.last_clock = None
-        self.last_stamp = 0
+        self.first_step: dict[str, float] = {}
+        self.last_step: dict[str, float] = {}
+        self.last_stamp: dict[str, int] = {ns: 0 for ns in paced}
         self.received = 0
-        qos = twin_qos()
-        self.subs = [self.node.create_subscription(message_class(CLOCK), "/clock", self._on_clock, qos, raw=True)]
-        for ns in namespaces:
-            self.subs.append(self.node.create_subscription(
-                message_class(DIAGNOSTIC_ARRAY), f"{ns.rstrip('/')}/{DIAGNOSTICS}", self._on_diag, qos))
+        self.resets = 0
+        self.paced = paced
+        self.created = time.perf_counter()
+        self.unnamed = False  # a clock publisher whose node name the graph does not know yet
+        self.subs = []
 
-    def _on_clock(self, payload: bytes) -> None:
-        from windtwin_ros.lockstep import header_stamp_ns
+    def attach(self) -> None:
+        """Subscribe to the turbines' pacing topics and diagnostics. The nodes' start barriers wait
+        for these subscriptions, so no node steps before the supervisor has looked at the domain."""
+        from windtwin_ros.qos import message_class, twin_qos
+
+        qos = twin_qos()
+        for ns, (topic, type_name) in self.paced.items():
+            self.subs.append(self.node.create_subscription(
+                message_class(type_name), topic, lambda payload, ns=ns: self._on_step(ns, payload), qos, raw=True))
+            self.subs.append(self.node.create_subscription(
+                message_class(DIAGNOSTIC_ARRAY), absolute(ns, DIAGNOSTICS_TOPIC), self._on_diag, qos, raw=True))
+
+    @property
+    def first_clock(self) -> float | None:
+        """Wall time the first step was out in every turbine (None before)."""
+        return max(self.first_step.values()) if len(self.first_step) == len(self.last_stamp) else None
+
+    @property
+    def last_clock(self) -> float | None:
+        return max(self.last_step.values()) if self.last_step else None
+
+    @property
+    def steps_stamp(self) -> int:
+        """The last stamp every turbine reached."""
+        return min(self.last_stamp.values()) if self.last_stamp else 0
+
+    def _on_step(self, ns: str, payload: bytes) -> None:
+        from windtwin.bag.cdr import header_stamp_ns
 
         now = time.perf_counter()
         self.received += 1
-        if self.first_clock is None:
-            self.first_clock = now
-        self.last_clock = now
-        self.last_stamp = header_stamp_ns(payload)
+        stamp = header_stamp_ns(payload)
+        if ns not in self.first_step:
+            self.first_step[ns] = now
+        elif stamp == 0:  # a reset: the run begins again (windtwin_ros.control)
+            self.resets += 1
+            self.last_stamp[ns] = 0
+        self.last_step[ns] = now
+        self.last_stamp[ns] = max(self.last_stamp[ns], stamp)
 
-    def _on_diag(self, msg) -> None:
+    def _on_diag(self, payload: bytes) -> None:
+        from windtwin.bag.cdr import decode
+        from windtwin.cosim.diagnostics import read_statuses
+
         self.received += 1
-        for status in msg.status:
-            level = status.level[0] if isinstance(status.level, (bytes, bytearray)) else int(status.level)
-            self.statuses[status.name] = {
-                "name": status.name, "level": level, "message": status.message,
-                "values": {kv.key: kv.value for kv in status.values},
-            }
+        for status in read_statuses(decode(DIAGNOSTIC_ARRAY, payload)):
+            self.statuses[status["name"]] = status
+
+    def others(self, namespaces: list[str], roles: tuple[str, ...], clock_owner: str, clock_topic: str) -> list[str]:
+        """What else on the domain would mix with this run: another publisher of its clock topic,
+        or a second node under the name of one of its nodes (a twin already running there)."""
+        found = []
+        self.unnamed = False
+        if clock_topic:
+            owners = 0
+            for info in self.node.get_publishers_info_by_topic(clock_topic):
+                if info.node_name == "_NODE_NAME_UNKNOWN_":
+                    self.unnamed = True  # an endpoint is discovered before its node's name: look again
+                    continue
+                full = absolute(info.node_namespace, info.node_name)
+                owners += full == clock_owner
+                if full != clock_owner or owners > 1:
+                    found.append(f"{full} publishes {clock_topic}")
+        seen: dict[str, int] = {}
+        for name, ns in self.node.get_node_names_and_namespaces():
+            if ns in namespaces and name.removesuffix("_drive") in roles:
+                full = absolute(ns, name)
+                seen[full] = seen.get(full, 0) + 1
+        found += [f"two nodes named {full} (a twin already runs in {full.rsplit('/', 1)[0]})"
+                  for full, count in seen.items() if count > 1]
+        return found
 
 
-def _node_settings(pace, timeout_s, startup_timeout_s, recording, publish_clock, twin_factory, use_sim_time):
+def _node_settings(pace, timeout_s, startup_timeout_s, recording, clock_topic, twin_factory, use_sim_time,
+                   pacer: bool = False, waits: "Waits | None" = None):
+    waits = waits or Waits()
     settings = {
         "pace": str(pace), "timeout_s": float(timeout_s), "startup_timeout_s": float(startup_timeout_s),
-        "extra_subscribers": 1 if recording else 0, "supervised": True,
-        "publish_clock": bool(publish_clock), "twin_factory": twin_factory,
+        "extra_subscribers": (1 if recording else 0) + waits.subscribers, "supervised": True, "pacer": bool(pacer),
+        "clock_topic": clock_topic, "twin_factory": twin_factory, "wait_for_nodes": ",".join(waits.nodes),
+        "start_paused": bool(pacer and waits.paused),
     }
     if use_sim_time:
         settings["use_sim_time"] = True
     return settings
 
 
+@dataclass(frozen=True)
+class Waits:
+    """What the first step waits for besides the twin: `subscribers` more on every topic the twin
+    publishes, the `nodes` named (each subscribed to every one of them), and `paused`: the run
+    starts held at stamp 0 until resumed or stepped (`windtwin_ros.control`)."""
+
+    subscribers: int = 0
+    nodes: tuple[str, ...] = ()
+    paused: bool = False
+
+    def __post_init__(self):
+        if isinstance(self.subscribers, bool) or not isinstance(self.subscribers, int) or self.subscribers < 0:
+            raise InputError("--wait-for-subscribers", self.subscribers, "a whole number >= 0")
+        for name in self.nodes:
+            if not name or "," in name or " " in name:
+                raise InputError("--wait-for-node", name, "a node name (/ns/name or name)")
+
+
+def drive_sources(drive: dict[str, str]) -> tuple[dict[str, str], dict[str, str]]:
+    """(roles played from bags, roles driven by live topics) of a `drive` mapping: a source is a
+    bag (an existing file or a name ending in .mcap) or else a fully qualified topic name."""
+    bags, topics = {}, {}
+    for role, source in drive.items():
+        source = str(source)
+        if source.endswith(".mcap") or Path(source).is_file():
+            bags[role] = source
+        elif source.startswith("/") and " " not in source:
+            topics[role] = source
+        else:
+            raise InputError(f"--drive {role}", source, "a bag (FILE.mcap) or a fully qualified topic (/mast/wind)")
+    return bags, topics
+
+
+EXIT_REFUSED, EXIT_RECORDING = 2, 6
+# How long the supervisor looks at the domain (for another twin or clock) before its nodes may
+# start: on loopback Fast DDS shows the participants already there after 0.3-1.4 s (measured
+# here, the longer under load); node processes take that long to start anyway.
+DISCOVERY_WAIT_S = 1.5
+
+
 def run(config=None, *, layout: str = "processes", namespace: str | None = None, duration: float | None = None,
         pace="max", record: str | None = None, turbines: int | None = None, domain_id: int | None = None,
-        timeout_s: float = 5.0, startup_timeout_s: float = 60.0, twin_factory: str = "",
+        timeout_s: float = 2.0, startup_timeout_s: float = 60.0, twin_factory: str = "",
         drive: dict[str, str] | None = None, overwrite: bool = False, use_sim_time: bool = False,
-        echo=print) -> Summary:
+        clock_topic: str = CLOCK_TOPIC, waits: Waits | None = None, start_epoch: int | None = None,
+        progress=None, echo=print) -> Summary:
     """Bring the twin up, run it to the end (or a fault, or SIGINT), stop it; returns the Summary.
 
-    config: a run configuration dict, a YAML path or None (the embedded default).
-    drive: {role: bag path} roles played from a bag instead of simulated (`windtwin replay --drive`).
+    config: a YAML path, a mapping, a RunConfig or None (the embedded default); see `plan_turbines`.
+    record: the bag to record (default: the configuration's `outputs.bag`; none if that is null).
+    drive: {role: source} roles not simulated: played from a bag (`windtwin replay --drive`) or fed
+    by a live topic (`windtwin up --drive wind:=/mast/wind`, `windtwin_ros.live`); see `drive_sources`.
+    clock_topic: where the first turbine's pacing node publishes simulated time ("" for none).
+    waits: what the first step waits for besides the twin (`Waits`: subscribers, named nodes, paused).
+    start_epoch: log time of stamp 0 in the recording, ns since 1970 (default: the configuration's
+    `outputs.start_epoch`, else 0). progress: a `windtwin.progress.Progress` told the steps done.
+    Exit status (Summary.exit_code): 0 done, 2 refused (the domain already has another clock or
+    this twin), 3 an input rejected, 4 a node missing or stalled, 5 tampered with (a foreign
+    publisher on a twin topic), 6 recording failed (disk full, file too large), 130 interrupted.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -231,131 +339,233 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         raise InputError("--layout", layout, " or ".join(LAYOUTS))
     parse_pace(pace)
     drive = dict(drive or {})
-    for role in drive:
-        if role not in PUBLISHES:
-            raise InputError("--drive", role, f"a node to replace, one of {', '.join(PUBLISHES)}")
-    plans = plan_turbines(config, namespace=namespace, turbines=turbines, duration=duration,
-                          twin_factory=twin_factory)
-    if record:
-        record = str(record)
-        if Path(record).exists() and not overwrite:
-            raise InputError("--record", record, "a file that does not exist yet")
-    namespaces = [ns for ns, _ in plans]
+    drive_bags, drive_topics = drive_sources(drive)
+    waits = waits or Waits()
+    bring = plan_turbines(config, namespace=namespace, turbines=turbines, duration=duration, record=record,
+                          overwrite=overwrite, twin_factory=twin_factory)
+    record, namespaces = bring.record, bring.namespaces
+    if start_epoch is None:
+        start_epoch = bring.turbines[0].outputs.start_epoch or 0
     env = ros_env(domain_id)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
 
-    from windtwin.cosim.config import n_steps, step_ns_from_rate
-
-    step_ns = step_ns_from_rate(plans[0][1]["rate_hz"])
-    total = n_steps(plans[0][1])
+    t_start = time.perf_counter()
+    phases = _Phases(t_start, echo)
+    turbine_plans = [(cfg.namespace, _plan(cfg, twin_factory)) for cfg in bring.turbines]
+    wiring = turbine_plans[0][1].wiring_table()
+    for role in drive:
+        if role not in wiring.node_names:
+            raise InputError("--drive", role, f"a node to replace, one of {', '.join(wiring.node_names)}")
+    phases.mark("planned", f"{len(turbine_plans)} turbine(s)")
+    step_ns, total = turbine_plans[0][1].step_ns, turbine_plans[0][1].n_steps  # one clock (the config checks)
+    if progress is not None:
+        progress.total = total
     summary = Summary(layout, namespaces, step_ns, total, bag=record)
+    pacers = {ns: pacer_role(plan.wiring_table()) for ns, plan in turbine_plans}
+    clock_owner = absolute(namespaces[0], pacers[namespaces[0]] + ("_drive" if pacers[namespaces[0]] in drive else ""))
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
-               signal_handler_options=SignalHandlerOptions.NO)
+    with _environment(env, ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)):  # this process's participant
+        rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
+                   signal_handler_options=SignalHandlerOptions.NO)
     stopping: list[str] = []
     old_handlers = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             old_handlers[sig] = signal.signal(sig, lambda s, _f: stopping.append(signal.Signals(s).name))
     executor = make_executor(context)
-    supervisor = _Supervisor(context, namespaces)
+    paced = {ns: (absolute(ns, plan.wiring_table().topic_of(pacers[ns]).name),
+                  plan.wiring_table().topic_of(pacers[ns]).type) for ns, plan in turbine_plans}
+    supervisor = _Supervisor(context, paced)
     executor.add_node(supervisor.node)
     recorder = None
     children: dict[str, subprocess.Popen] = {}
     local_nodes = []
-    tmp = tempfile.TemporaryDirectory(prefix="windtwin_up_")
-    t_start = time.perf_counter()
     try:
         if record:
             from windtwin_ros.recorder import Recorder
 
-            topics = {"/clock": CLOCK}
-            for ns in namespaces:
-                for role in NODE_ORDER:
-                    topics[f"{ns.rstrip('/')}/{PUBLISHES[role]}"] = TOPIC_TYPES[PUBLISHES[role]]
-                topics[f"{ns.rstrip('/')}/{DIAGNOSTICS}"] = DIAGNOSTIC_ARRAY
-            recorder = Recorder(record, topics, overwrite=overwrite, context=context)
+            topics = {clock_topic: CLOCK} if clock_topic else {}
+            producers = {}
+            for ns, plan in turbine_plans:
+                for topic in plan.wiring_table().topics:
+                    topics[absolute(ns, topic.name)] = topic.type
+                    producers[absolute(ns, topic.name)] = (ns, (topic.producer, f"{topic.producer}_drive"))
+                topics[absolute(ns, DIAGNOSTICS_TOPIC)] = DIAGNOSTIC_ARRAY
+                topics[absolute(ns, CONTROL_TOPIC)] = DIAGNOSTIC_ARRAY
+                producers[absolute(ns, CONTROL_TOPIC)] = (ns, (pacers[ns], f"{pacers[ns]}_drive"))
+            recorder = Recorder(record, topics, overwrite=overwrite, context=context, producers=producers,
+                                log_problems=False, start_epoch_ns=start_epoch)
             executor.add_node(recorder)
 
-        for index, (ns, cfg) in enumerate(plans):
+        expected_nodes = []
+        for index, (ns, plan) in enumerate(turbine_plans):
+            table = plan.wiring_table()
             twin = None
-            for role in NODE_ORDER:
-                clock = index == 0 and role == "wind"
-                # One pacer per turbine, the wind node: the lockstep makes the others follow it, and
-                # pacing every node against its own start time would add up their start offsets.
-                settings = _node_settings(pace if role == "wind" else "max", timeout_s, startup_timeout_s,
-                                          bool(record), clock, twin_factory, use_sim_time)
+            plan_bytes = None
+            for role in table.node_names:
+                # One pacer per turbine (its source node): the lockstep makes the others follow it,
+                # and pacing every node against its own start time would add up their start offsets.
+                pacer = role == pacers[ns]
+                settings = _node_settings(pace if pacer else "max", timeout_s, startup_timeout_s,
+                                          bool(record), clock_topic if index == 0 and pacer else "", twin_factory,
+                                          use_sim_time, pacer=pacer, waits=waits)
+                expected_nodes.append(absolute(ns, f"{role}_drive" if role in drive else role))
                 if layout == "processes" and role not in drive:
-                    children[f"{ns.rstrip('/')}/{role}"] = _spawn(tmp.name, ns, role, cfg, settings, env)
+                    plan_bytes = plan_bytes or plan.to_bytes()
+                    children[absolute(ns, role)] = _spawn(ns, role, settings, plan_bytes, env)
                     continue
                 if twin is None:
-                    twin = _build(cfg, twin_factory)
-                local_nodes.append(_local_node(role, ns, twin, settings, drive.get(role), context))
+                    twin = plan.twin()
+                local_nodes.append(_local_node(role, ns, twin, settings, drive_bags.get(role), context,
+                                               drive_topics.get(role)))
+        phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         for node in local_nodes:
             executor.add_node(node)
         local_names = [(node.get_fully_qualified_name(), node) for node in local_nodes]
+        roles = tuple(wiring.node_names)
 
         failed_at = None
-        announced = False
         codes: dict[str, int] = {}
+        reported: set[str] = set()
+        last_look = 0.0
         while True:
-            if not announced and supervisor.first_clock is not None:
-                announced = True
-                if echo:
-                    echo(f"running: graph of {len(children) + len(local_nodes)} nodes complete after "
-                         f"{supervisor.first_clock - t_start:.2f} s")
-                    sys.stdout.flush()
+            phases.watch(supervisor, expected_nodes)
+            if "running" not in phases.times:
+                now = time.perf_counter()
+                if now - last_look > 0.1:
+                    last_look = now
+                    others = supervisor.others(namespaces, roles, clock_owner, clock_topic)
+                    if others:
+                        _fault(summary, echo, reported, "refused: " + "; ".join(others)
+                               + " (use another --domain-id, namespace or --clock-topic)", EXIT_REFUSED)
+                        break
+                    waited = now - supervisor.created
+                    if not supervisor.subs and waited > DISCOVERY_WAIT_S and (not supervisor.unnamed or waited > 3.0):
+                        supervisor.attach()
+                if supervisor.first_clock is not None:
+                    phases.mark("discovered", f"{len(expected_nodes)} twin nodes in the graph")
+                    phases.mark("running", f"graph of {len(expected_nodes)} nodes complete, first step done",
+                                at=supervisor.first_clock)
             if stopping:
-                summary.problems.append(f"stopped by {stopping[0]}")
-                summary.exit_code = 130
+                _fault(summary, echo, reported, f"stopped by {stopping[0]}", 130)
                 break
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.02)
+            t_sim = supervisor.steps_stamp / 1e9
+            if progress is not None and "running" in phases.times:
+                progress.update(supervisor.steps_stamp // step_ns)
             for name, proc in children.items():
                 if name not in codes and proc.poll() is not None:
                     codes[name] = proc.returncode
                     if proc.returncode != 0:
-                        how = f"signal {-proc.returncode}" if proc.returncode < 0 else f"status {proc.returncode}"
-                        summary.problems.append(f"node {name} exited with {how}")
+                        _fault(summary, echo, reported, f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s")
                         failed_at = failed_at or time.perf_counter()
             for name, node in local_names:
                 if name not in codes and node.future.done():
                     codes[name] = node.exit_code
                     if node.exit_code != 0:
-                        summary.problems.append(f"node {name} stopped with status {node.exit_code}")
+                        _fault(summary, echo, reported, f"node {name} stopped with status {node.exit_code} "
+                                                        f"at t = {t_sim:.3f} s: {node.problem}")
                         failed_at = failed_at or time.perf_counter()
+            for status in supervisor.statuses.values():
+                if status["level"] >= 2 and status["name"] not in reported:
+                    reported.add(status["name"])
+                    _fault(summary, echo, reported, f"{status['name']}: {status['message']}")
+                    failed_at = failed_at or time.perf_counter()
+            if recorder is not None and recorder.failure and "recorder" not in reported:
+                reported.add("recorder")
+                _fault(summary, echo, reported, f"recording stopped: {recorder.failure}", EXIT_RECORDING)
+                failed_at = failed_at or time.perf_counter()
             if len(codes) == len(children) + len(local_nodes):
                 break
-            if failed_at and time.perf_counter() - failed_at > timeout_s + 2.0:
+            # after a fault the neighbours report their side once their stall timeout has passed (an
+            # intruder is named within 3 s); then stop them
+            if failed_at and time.perf_counter() - failed_at > max(timeout_s + 1.0, 3.5):
                 break
-        if summary.exit_code == 0:
-            bad = [c for c in codes.values() if c != 0]
-            if bad:
-                summary.exit_code = 3 if 3 in bad else 4
     finally:
+        summary.phases = dict(phases.times)
         _stop_children(children)
         _drain(executor, supervisor, recorder)
+        if summary.exit_code == 0:
+            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses)
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
-            if status["level"] >= 2 and status["message"] not in summary.problems:
+            if status["level"] >= 2 and not any(status["message"] in p for p in summary.problems):
                 summary.problems.append(f"{status['name']}: {status['message']}")
             for key, value in status["values"].items():
                 if key.startswith("energy_residual_j/"):
                     summary.residuals[f"{status['name'].rsplit('/', 1)[0]}/{key.split('/', 1)[1]}"] = float(value)
-        summary.steps = supervisor.last_stamp // step_ns
+        summary.steps = supervisor.steps_stamp // step_ns
+        summary.resets = supervisor.resets
+        if progress is not None:
+            progress.close()
         if recorder is not None:
             summary.recorded = dict(recorder.counts)
-            recorder.close()
+            summary.problems += [f"recorder: not recorded: {t}" for t in recorder.tampered]
+            note = recorder.close()
+            if note:
+                summary.problems.append(note)
+                if summary.exit_code == 0:
+                    summary.exit_code = EXIT_RECORDING
         for node in local_nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
-        tmp.cleanup()
     if echo:
         echo(summary.format())
     return summary
+
+
+def _exit_code(children: dict, local_nodes: list, statuses: dict) -> int:
+    """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
+    before rejected input 3 before stalled 4 before a node stopped by a signal 130."""
+    codes = [p.returncode for p in children.values()] + [n.exit_code for n in local_nodes if n.future.done()]
+    if any(s["message"].startswith("tampered") for s in statuses.values()):
+        codes.append(5)
+    bad = [c for c in codes if c not in (0, None)]
+    for code in (5, 3, 4, 130):
+        if code in bad:
+            return code
+    return 4 if bad else 0
+
+
+@contextlib.contextmanager
+def _environment(env: dict, names: tuple[str, ...]):
+    """os.environ with these variables of env for the duration (rmw reads them at init)."""
+    saved = {name: os.environ.get(name) for name in names}
+    try:
+        for name in names:
+            if name in env:
+                os.environ[name] = env[name]
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _how(returncode: int) -> str:
+    if returncode < 0:
+        try:
+            return f"was killed by signal {-returncode} ({signal.Signals(-returncode).name})"
+        except ValueError:
+            return f"was killed by signal {-returncode}"
+    return f"exited with status {returncode}"
+
+
+def _fault(summary: Summary, echo, reported: set, line: str, code: int | None = None) -> None:
+    """Report a fault at once (one line) and keep it for the summary."""
+    if line in summary.problems:
+        return
+    summary.problems.append(line)
+    if code is not None and summary.exit_code == 0:
+        summary.exit_code = code
+    if echo:
+        echo(f"fault: {line}" if code != 130 else line)
+        sys.stdout.flush()
 
 
 def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float = 3.0) -> None:
@@ -374,17 +584,54 @@ def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float =
             return
 
 
-def _build(cfg: dict, twin_factory: str):
+def _plan(cfg: dict, twin_factory: str):
+    """The plan of one turbine: the factory's, else the (cached) plan of the real twin."""
     if twin_factory:
-        from windtwin_ros.node import load_factory
+        from windtwin.cosim.plan import import_object
 
-        return load_factory(twin_factory)(cfg)
-    from windtwin.cosim.twin import build_twin
+        made = import_object(twin_factory, "--twin-factory")(cfg)
+        return getattr(made, "plan", made)
+    from windtwin.cosim.plan import cached_plan
 
-    return build_twin(cfg)
+    return cached_plan(cfg)
 
 
-def _local_node(role, ns, twin, settings, drive_bag, context):
+class _Phases:
+    """Prints the bring-up's phases as they happen: planned, spawned, discovered, running."""
+
+    def __init__(self, t_start: float, echo):
+        self.t_start, self.echo = t_start, echo
+        self.times: dict[str, float] = {}
+        self._last_look = 0.0
+
+    def mark(self, phase: str, detail: str = "", at: float | None = None) -> None:
+        if phase in self.times:
+            return
+        self.times[phase] = (at if at is not None else time.perf_counter()) - self.t_start
+        if self.echo:
+            self.echo(f"{phase}: {detail} after {self.times[phase]:.2f} s" if detail else
+                      f"{phase} after {self.times[phase]:.2f} s")
+            sys.stdout.flush()
+
+    def watch(self, supervisor, expected: list[str]) -> None:
+        """'discovered' once every expected node's diagnostics publisher is in the graph (every
+        twin node has one; endpoints are discovered before node names are)."""
+        if "discovered" in self.times or "spawned" not in self.times:
+            return
+        now = time.perf_counter()
+        if now - self._last_look < 0.05:
+            return
+        self._last_look = now
+        per_namespace: dict[str, int] = {}
+        for name in expected:
+            ns = name.rsplit("/", 1)[0]
+            per_namespace[ns] = per_namespace.get(ns, 0) + 1
+        if all(supervisor.node.count_publishers(absolute(ns, DIAGNOSTICS_TOPIC)) >= n
+               for ns, n in per_namespace.items()):
+            self.mark("discovered", f"{len(expected)} twin nodes in the graph")
+
+
+def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
     from windtwin_ros.node import LockstepNode
 
     stepper = None
@@ -394,40 +641,56 @@ def _local_node(role, ns, twin, settings, drive_bag, context):
 
         stepper = BagStepper(twin, role, drive_bag, ns)
         name = f"{role}_drive"
+    elif drive_topic:
+        from windtwin_ros.live import LiveStepper
+
+        stepper = LiveStepper(twin, role, drive_topic)
+        name = f"{role}_drive"
     settings = dict(settings, role=role)
     return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context)
 
 
-def _spawn(folder: str, ns: str, role: str, cfg: dict, settings: dict, env: dict) -> subprocess.Popen:
-    from windtwin_ros.params import write_params_file
-
-    path = Path(folder) / f"{ns.strip('/').replace('/', '_')}_{role}.yaml"
-    write_params_file(path, ns, role, cfg, **settings)
+def _spawn(ns: str, role: str, settings: dict, plan_bytes: bytes, env: dict) -> subprocess.Popen:
+    """A node process: its settings as ROS parameters on the command line, the plan on its stdin
+    (`plan_file:=<stdin>`), so nothing is written to disk and nothing is left behind, whatever happens."""
+    args = []
+    for name, value in dict(settings, role=role, plan_file=PLAN_ON_STDIN).items():
+        if value == "" or value is None:
+            continue
+        text = ("true" if value else "false") if isinstance(value, bool) else str(value)
+        args += ["-p", f"{name}:={text}"]
     cmd = [sys.executable, "-m", "windtwin_ros.node", "--ros-args", "-r", f"__node:={role}", "-r", f"__ns:={ns}",
-           "--params-file", str(path)]
-    return subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+           *args]
+    env = dict(env, WINDTWIN_PARENT_PID=str(os.getpid()))
+    # no preexec_fn: subprocess can then start the child with vfork, several times faster than a
+    # fork of this process; the child ties its life to ours itself (node.die_with_parent)
+    # its own process group: a Ctrl-C at the terminal reaches the bring-up only, which stops the
+    # nodes itself (a node still importing would print a traceback for a SIGINT)
+    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, process_group=0)
 
-
-def _die_with_parent() -> None:
-    """In the child: SIGTERM when the bring-up dies, even by SIGKILL (Linux prctl PR_SET_PDEATHSIG)."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
+    def feed():
         try:
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
-        except OSError:
-            pass
+            proc.stdin.write(plan_bytes)
+            proc.stdin.close()
+        except (BrokenPipeError, OSError):
+            pass  # the child died first; the supervisor reports it
+
+    threading.Thread(target=feed, name=f"plan to {role}", daemon=True).start()
+    return proc
 
 
 def _stop_children(children: dict[str, subprocess.Popen]) -> None:
-    """SIGINT, then SIGTERM after 5 s, then SIGKILL after 5 s more (as ros2 launch)."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+    """SIGTERM, then SIGKILL after 5 s. (ros2 launch starts with SIGINT; a Python process still
+    starting up turns a SIGINT into a KeyboardInterrupt traceback, while SIGTERM ends it quietly
+    then, and a running node handles both alike.)"""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         alive = [p for p in children.values() if p.poll() is None]
         if not alive:
             return
         for proc in alive:
             try:
                 proc.send_signal(sig)
+                proc.send_signal(signal.SIGCONT)  # a stopped (SIGSTOP) child acts on it only once continued
             except ProcessLookupError:
                 pass
         deadline = time.monotonic() + STOP_GRACE_S

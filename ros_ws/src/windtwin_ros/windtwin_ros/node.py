@@ -5,12 +5,18 @@ Run by hand like any ROS node:
     python -m windtwin_ros.node --ros-args -r __node:=aero -r __ns:=/wt1 --params-file aero.yaml
 
 (or the console scripts `windtwin_aero`, `windtwin_wind`, ...). The node's name picks the
-subsystem unless the `role` parameter says otherwise; the run configuration comes from the
-`config.*` parameters (`windtwin_ros.params`), the embedded default when there are none.
+subsystem unless the `role` parameter says otherwise. The node builds its unit from the plan
+file the bring-up wrote (`plan_file`, `windtwin.cosim.plan`); started by hand without one, it
+plans the run itself from the `config.*` parameters (`windtwin_ros.params`), the embedded
+default when there are none. Its publishers, subscriptions, the graph its start barrier waits
+for and the bonds it audits all come from the wiring table (`windtwin.cosim.wiring`).
 
 Life of a node: wait until every topic it publishes has its subscribers and every topic it
 waits for has its publisher (the start barrier), publish stamp 0, then at each step compute
-from the payloads of stamp t_k and publish t_{k+1} (`windtwin_ros.lockstep`). It stops after
+from the payloads of stamp t_k and publish t_{k+1} (`windtwin_ros.lockstep`). The turbine's
+pacer serves the control services (pause, resume, step, reset) and the others follow its
+commands (`windtwin_ros.control`); a node's runtime settings (`windtwin.cosim.runtime`) are
+ROS parameters applied at its next step. It stops after
 the last stamp, when an input is not finite (diagnostics ERROR naming topic and entry, exit
 status 3), or when an input has not come for `timeout_s` wall seconds (diagnostics STALE
 naming the topic and the node that should publish it, exit status 4).
@@ -20,6 +26,13 @@ from __future__ import annotations
 
 import signal
 import sys
+
+# Run as a process, note SIGINT and SIGTERM from the first line on: a stop while rclpy and numpy
+# still import must end the node quietly, not with a KeyboardInterrupt traceback. main() reads it.
+STOP_SIGNALS: list[int] = []
+if __name__ == "__main__":
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, lambda s, _f: STOP_SIGNALS.append(s))
 import time
 from functools import partial
 
@@ -27,18 +40,22 @@ import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from windtwin.cosim.topics import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS, PUBLISHES, split_stamp
+from windtwin_ros import control
+from windtwin.cosim.codec import clock_payload
+from windtwin.cosim.diagnostics import ERROR, OK, STALE, WARN, diagnostics_payload, status
+from windtwin.cosim.wiring import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
 from windtwin.errors import InputError, SimulationError
-from windtwin_ros.diagnostics import OK, ERROR, STALE, WARN, status_array
+from windtwin_ros.guard import ProducerGuard
 from windtwin_ros.lockstep import Lockstep, parse_pace, sleep_until
-from windtwin_ros.params import NODE_DEFAULTS, unflatten
+from windtwin_ros.params import NODE_DEFAULTS, PLAN_ON_STDIN, unflatten
 from windtwin_ros.qos import message_class, twin_qos
 
-EXIT_OK, EXIT_FAULT, EXIT_STALL, EXIT_INTERRUPTED = 0, 3, 4, 130
+EXIT_OK, EXIT_FAULT, EXIT_STALL, EXIT_TAMPERED, EXIT_INTERRUPTED = 0, 3, 4, 5, 130
 
 
 def make_executor(context=None):
@@ -51,20 +68,6 @@ def make_executor(context=None):
         from rclpy.executors import SingleThreadedExecutor
 
         return SingleThreadedExecutor(context=context)
-
-
-def producers_of(twin) -> dict[str, str]:
-    """topic (relative) -> node publishing it."""
-    return {topic: name for name, spec in twin.nodes.items() for topic, _ in spec.publishes}
-
-
-def subscriber_counts(twin) -> dict[str, int]:
-    """topic (relative) -> number of twin nodes waiting for it."""
-    counts: dict[str, int] = {}
-    for spec in twin.nodes.values():
-        for topic, _ in spec.subscribes:
-            counts[topic] = counts.get(topic, 0) + 1
-    return counts
 
 
 class LockstepNode(Node):
@@ -87,54 +90,67 @@ class LockstepNode(Node):
                 self.declare_parameter(name, default)
         p = {name: self.get_parameter(name).value for name in NODE_DEFAULTS}
         self.role = p["role"] or self.get_name()
-        if self.role not in PUBLISHES:
-            raise InputError("role", self.role, f"one of {', '.join(PUBLISHES)}", self.get_fully_qualified_name())
         self.pace = parse_pace(p["pace"])
         self.timeout_s = float(p["timeout_s"])
         self.startup_timeout_s = float(p["startup_timeout_s"])
         self.ns = self.get_namespace()
         if twin is None:
-            twin = build_twin_from_parameters(self)
+            plan = plan_from_parameters(self, p)
+            self._check_role(plan.wiring_table())
+            twin = plan.twin(nodes=[self.role])
+        self._check_role(twin.wiring)
         self.twin = twin
+        wiring = twin.wiring
         if stepper is None:
             from windtwin_ros.twin_io import TwinStepper
 
-            stepper = TwinStepper(twin, self.role, self.ns)
+            stepper = TwinStepper(twin, self.role)
         self.stepper = stepper
-        spec = twin.nodes[self.role]
-        self.waits = [t for t, _ in spec.subscribes]
+        own = wiring.topic_of(self.role)
+        self.waits = list(wiring.waits(self.role))
+        self.wait_types = {t: wiring.topic(t).type for t in self.waits}
         self.lockstep = Lockstep(stepper, self.waits, twin.step_ns, twin.n_steps, self.pace)
-        self.producers = producers_of(twin)
-        wanted = subscriber_counts(twin)
-        self.consumers = {
-            topic: tuple(name for name, other in twin.nodes.items() if topic in [t for t, _ in other.subscribes])
-            for topic, _ in spec.publishes
-        }
+        self.producers = {t.name: t.producer for t in wiring.topics}
+        self.n_nodes = len(wiring.nodes)
+        self.consumers = {own.name: wiring.readers(own.name)}
+        self.supervised = bool(p["supervised"])
         extra = int(p["extra_subscribers"])
         side = extra + (1 if p["supervised"] else 0)
         qos = twin_qos(int(p["qos_depth"]))
 
-        self.pubs = {}
-        self.expected = {}
-        for topic, type_name in spec.publishes:
-            self.pubs[topic] = self.create_publisher(message_class(type_name), topic, qos)
-            self.expected[topic] = wanted.get(topic, 0) + extra
-        self.subs = [
-            self.create_subscription(message_class(type_name), topic, partial(self._on_payload, topic), qos, raw=True)
-            for topic, type_name in spec.subscribes
-        ]
+        self.pubs = {own.name: self.create_publisher(message_class(own.type), own.name, qos)}
+        self.expected = {own.name: len(self.consumers[own.name]) + extra + (1 if p["supervised"] and p["pacer"] else 0)}
+        self.input_guards: dict[str, ProducerGuard] = {}
+        self.subs = []
+        for topic, type_name in self.wait_types.items():
+            producer = self.producers[topic]
+            guard = ProducerGuard(self._full(topic), self.ns, (producer, f"{producer}_drive"), node=self)
+            events = SubscriptionEventCallbacks(matched=partial(self._on_matched, guard))
+            guard.subscription = self.create_subscription(message_class(type_name), topic,
+                                                          partial(self._on_payload, topic), qos, raw=True,
+                                                          event_callbacks=events)
+            self.input_guards[topic] = guard
+            self.subs.append(guard.subscription)
         self.clock_pub = None
-        if p["publish_clock"]:
-            self.clock_pub = self.create_publisher(message_class(CLOCK), "/clock", qos)
-            self.expected["/clock"] = side
-        self.diag_pub = self.create_publisher(message_class(DIAGNOSTIC_ARRAY), DIAGNOSTICS, qos)
-        self.expected[DIAGNOSTICS] = side
-        self._all_pubs = dict(self.pubs, **{DIAGNOSTICS: self.diag_pub})
+        if p["clock_topic"]:
+            self.clock_pub = self.create_publisher(message_class(CLOCK), p["clock_topic"], qos)
+            self.expected[p["clock_topic"]] = extra
+        self.diag_pub = self.create_publisher(message_class(DIAGNOSTIC_ARRAY), DIAGNOSTICS_TOPIC, qos)
+        self.expected[DIAGNOSTICS_TOPIC] = side
+        self._all_pubs = dict(self.pubs, **{DIAGNOSTICS_TOPIC: self.diag_pub})
         if self.clock_pub is not None:
-            self._all_pubs["/clock"] = self.clock_pub
+            self._all_pubs[p["clock_topic"]] = self.clock_pub
+        self._setup_source()
+        self._setup_control(wiring, p, qos, extra)
+        self._setup_settings()
+        self.wanted_nodes = [name.strip() for name in str(p["wait_for_nodes"]).split(",") if name.strip()]
+        for topic in self.expected:
+            self.expected[topic] += len(self.wanted_nodes)
         self.diag_every = max(1, round(float(p["diagnostics_period_s"]) * 1e9 / twin.step_ns))
 
         self.future = Future()
+        self.intruders: list[str] = []
+        self._naming = None
         self.exit_code = EXIT_OK
         self.problem = ""
         self.level = OK
@@ -142,6 +158,11 @@ class LockstepNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._barrier_timer = self.create_timer(0.005, self._check_barrier, clock=steady)
         self._watchdog = self.create_timer(0.1, self._check_stall, clock=steady)
+
+    def _check_role(self, wiring) -> None:
+        if self.role not in wiring.node_names:
+            raise InputError("role", self.role, f"one of {', '.join(wiring.node_names)}",
+                             self.get_fully_qualified_name())
 
     # -- start barrier ----------------------------------------------------------------------
     def graph_missing(self) -> list[str]:
@@ -169,9 +190,15 @@ class LockstepNode(Node):
                 missing.append(
                     f"{pub.topic_name} has {twin_seen}/{len(consumers)} twin and {side_seen}/{side_wanted} other subscribers"
                 )
+            names = {(info.node_namespace, info.node_name) for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
+            absent = [want for want in self.wanted_nodes if not _named(want, names)]
+            if absent:
+                missing.append(f"{pub.topic_name} has no subscriber named {', '.join(absent)}")
         for sub in self.subs:
             if sub.get_publisher_count() < 1:
                 missing.append(f"{sub.topic_name} has no publisher")
+        if self.source_sub is not None and not self.stepper.available(0):
+            missing.append(f"no sample on {self.source_sub.topic_name} yet")
         return missing
 
     def _check_barrier(self) -> None:
@@ -181,20 +208,37 @@ class LockstepNode(Node):
             if 0 < self.startup_timeout_s < waited:
                 self._fail(ERROR, EXIT_STALL, f"graph incomplete after {waited:.1f} s: " + "; ".join(missing))
             return
+        pins = {topic: guard.pin() for topic, guard in self.input_guards.items()}
+        if None in pins.values():
+            return  # a writer's node name not known yet: look again at the next barrier check
         self._barrier_timer.cancel()
+        for topic, pinned in pins.items():
+            if not pinned:
+                self._tampered(self.input_guards[topic])
+                return
+        if self.pacer is not None and self.start_paused:
+            self.pacer.pause()
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
 
     # -- stepping ---------------------------------------------------------------------------
     def _on_payload(self, topic: str, payload: bytes) -> None:
+        guard = self.input_guards[topic]
+        if not guard.admit():
+            self._tampered(guard)
+            return
         self.lockstep.offer(topic, payload)
         if self.lockstep.started:
             self._try_step()
 
     def _try_step(self) -> None:
         ls = self.lockstep
-        while not self.future.done() and ls.ready():
+        while not self.future.done():
+            if self.follower.queue:
+                self.follower.apply()
+            if not ls.ready():
+                break
             k = ls.k
             try:
                 out, due = ls.advance()
@@ -206,19 +250,49 @@ class LockstepNode(Node):
             if out:
                 self._publish(out, ls.k * ls.step_ns)
                 ls.mark_published(due)
+            self._announce_settings()
             if ls.done:
                 self._diagnostics(ls.n_steps * ls.step_ns, "finished")
                 self._end(self.exit_code)
             elif ls.k % self.diag_every == 0:
                 self._diagnostics(ls.k * ls.step_ns, "running")
+        if self.pacer is not None and ls.held and self._announced_hold != (ls.epoch, ls.k):
+            self._announced_hold = (ls.epoch, ls.k)
+            self._diagnostics(ls.stamp_ns, f"paused at t = {ls.stamp_ns / 1e9:.3f} s")
 
     def _publish(self, payloads: dict[str, bytes], stamp_ns: int) -> None:
         for topic, payload in payloads.items():
             self.pubs[topic].publish(payload)
         if self.clock_pub is not None:
-            msg = message_class(CLOCK)()
-            msg.clock.sec, msg.clock.nanosec = split_stamp(stamp_ns).values()
-            self.clock_pub.publish(msg)
+            self.clock_pub.publish(clock_payload(stamp_ns))
+
+    # -- intruders ---------------------------------------------------------------------------
+    def _on_matched(self, guard: "ProducerGuard", info) -> None:
+        guard.on_matched(info)
+        if guard.intrusion:
+            self._tampered(guard)
+
+    def _tampered(self, guard: "ProducerGuard") -> None:
+        """An input topic has a writer besides its producer: stop, naming it (nothing it sent is used).
+
+        A writer is matched before the graph knows its node's name; the name is looked up again
+        for up to 3 s (no input is used meanwhile: the guard admits nothing any more)."""
+        if self.future.done() or self._naming is not None:
+            return
+        tries = [0]
+
+        def name_and_fail():
+            tries[0] += 1
+            if "_NODE_NAME_UNKNOWN_" in guard.intrusion and tries[0] < 60:
+                guard.rename()
+                return
+            self._naming.cancel()
+            self.intruders = guard.intruders
+            self._fail(ERROR, EXIT_TAMPERED, f"tampered: {guard.intrusion}")
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._naming = self.create_timer(0.05, name_and_fail, clock=steady)
+        name_and_fail()
 
     # -- faults -----------------------------------------------------------------------------
     def _check_stall(self) -> None:
@@ -229,12 +303,12 @@ class LockstepNode(Node):
         # processes of a bring-up start over seconds on a loaded machine): within as many steps
         # as the graph has nodes, every node has passed its barrier, so the startup timeout
         # applies until then and the step timeout after.
-        limit = self.startup_timeout_s if ls.k < len(self.twin.nodes) else self.timeout_s
+        limit = self.startup_timeout_s if ls.k < self.n_nodes and ls.epoch == 0 else self.timeout_s
         if limit > 0 and ls.stalled_for() > limit:
             parts = []
             for topic in ls.missing():
-                node = self.producers.get(topic, "?")
-                parts.append(f"{self._full(topic)} from node {self._full(node)}")
+                node = self.producers.get(topic)
+                parts.append(f"{self._full(topic)} from node {self._full(node)}" if node else f"{topic} (live source)")
             self._fail(STALE, EXIT_STALL, f"no input for {ls.stalled_for():.1f} s at t = {ls.stamp_ns / 1e9:.3f} s: "
                        f"missing {', '.join(parts)}")
 
@@ -246,10 +320,9 @@ class LockstepNode(Node):
         from windtwin.bag.cdr import decode
 
         slot_stamp = k * self.lockstep.step_ns
-        types = dict(self.twin.nodes[self.role].subscribes)
         for topic, payload in self.lockstep.last_slot.items():
             try:
-                msg = decode(types[topic], payload)
+                msg = decode(self.wait_types[topic], payload)
             except InputError:
                 return f"{self._full(topic)}: undecodable payload at t = {slot_stamp / 1e9:.3f} s"
             bad = _nonfinite_entry(msg)
@@ -261,14 +334,30 @@ class LockstepNode(Node):
         if self.future.done():
             return
         self.level, self.exit_code, self.problem = level, code, message
-        self.get_logger().error(message)
+        if not self.supervised:  # under a bring-up its supervisor prints the one line
+            self.get_logger().error(message)
         self._diagnostics(self.lockstep.stamp_ns, message)
         self._end(code)
+
+    def stop(self, reason: str) -> None:
+        """End the run from outside (a signal): diagnostics at WARN, exit status 130."""
+        if self.future.done():
+            return
+        pending = [g for g in self.input_guards.values() if g.intrusion]
+        if pending:  # an intrusion still being named: report it as it stands
+            self.intruders = pending[0].intruders
+            self._fail(ERROR, EXIT_TAMPERED, f"tampered: {pending[0].intrusion}")
+            return
+        self.level, self.exit_code, self.problem = WARN, EXIT_INTERRUPTED, reason
+        self._diagnostics(min(self.lockstep.k, self.lockstep.n_steps) * self.lockstep.step_ns, reason)
+        self._end(EXIT_INTERRUPTED)
 
     def _end(self, code: int) -> None:
         # Timers left running keep the EventsExecutor from returning once the future is done.
         self._barrier_timer.cancel()
         self._watchdog.cancel()
+        if self._naming is not None:
+            self._naming.cancel()
         self.future.set_result(code)
 
     # -- diagnostics ------------------------------------------------------------------------
@@ -286,22 +375,174 @@ class LockstepNode(Node):
             "lateness_p99_ms": round(stats.lateness_ms(99), 4),
             "pace": self.pace,
         }
+        if ls.epoch:
+            values["run"] = ls.epoch + 1
+        unit = getattr(self.stepper, "unit", None)
+        for name, value in getattr(unit, "values", {}).items():
+            if value != unit.default(name):
+                values[f"setting/{name}"] = value
         for name, residual in getattr(self.stepper, "energy_residuals", lambda: {})().items():
             values[f"energy_residual_j/{name}"] = repr(float(residual))
         missing = ls.missing() if ls.started and not ls.done else []
         if self.level == STALE and missing:
             values["missing_topics"] = ",".join(self._full(t) for t in missing)
-            values["missing_nodes"] = ",".join(self._full(self.producers.get(t, "?")) for t in missing)
+            values["missing_nodes"] = ",".join(self._full(self.producers[t]) if t in self.producers else "live source"
+                                               for t in missing)
         if ls.rejected:
             values["rejected"] = "; ".join(ls.rejected[-3:])
+        if self.intruders:
+            values["intruders"] = "; ".join(self.intruders)
         level = self.level if self.level != OK else (WARN if ls.rejected else OK)
-        header_stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(status_array(header_stamp, self.get_fully_qualified_name(), level, message, values))
+        self.diag_pub.publish(diagnostics_payload(stamp_ns, [status(self.get_fully_qualified_name(), level, message,
+                                                                   values)]))
+
+    # -- a live source (windtwin_ros.live) --------------------------------------------------------
+    def _setup_source(self) -> None:
+        """A stepper fed by a live topic (`source`) gets its samples through a best-effort
+        subscription; each sample may let a waiting step go."""
+        self.source_sub = None
+        source = getattr(self.stepper, "source", None)
+        if source is None or not hasattr(self.stepper, "offer"):
+            return
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.source_sub = self.create_subscription(message_class(self.stepper.type), source, self._on_sample, qos,
+                                                   raw=True)
+
+    def _on_sample(self, payload: bytes) -> None:
+        self.stepper.offer(payload)
+        if self.stepper.rejected:
+            self.lockstep.rejected += self.stepper.rejected
+            self.stepper.rejected.clear()
+        if self.lockstep.started:
+            self._try_step()
+
+    # -- control surface and runtime settings --------------------------------------------------
+    def _setup_control(self, wiring, p: dict, qos, extra: int) -> None:
+        """The pacer publishes commands on the control topic and serves the services; every other
+        node of the turbine follows the commands (`windtwin_ros.control`)."""
+        pacer = control.pacer_role(wiring)
+        offsets = control.hold_offsets(wiring, pacer)
+        self.follower = control.CommandFollower(self.lockstep, offsets[self.role], self._restart)
+        self.start_paused = bool(p["start_paused"])
+        self._announced_hold = None
+        self.pacer = None
+        if self.role != pacer:
+            guard = ProducerGuard(self._full(control.CONTROL_TOPIC), self.ns, (pacer, f"{pacer}_drive"), node=self)
+            events = SubscriptionEventCallbacks(matched=partial(self._on_matched, guard))
+            guard.subscription = self.create_subscription(message_class(DIAGNOSTIC_ARRAY), control.CONTROL_TOPIC,
+                                                          partial(self._on_command, guard), qos, raw=True,
+                                                          event_callbacks=events)
+            self.input_guards[control.CONTROL_TOPIC] = guard
+            self.subs.append(guard.subscription)
+            return
+        followers = tuple(n for n in wiring.node_names if n != self.role)
+        pub = self.create_publisher(message_class(DIAGNOSTIC_ARRAY), control.CONTROL_TOPIC, qos)
+        self._all_pubs[control.CONTROL_TOPIC] = pub
+        self.consumers[control.CONTROL_TOPIC] = followers
+        self.expected[control.CONTROL_TOPIC] = len(followers) + extra
+        fqn = self.get_fully_qualified_name()
+        self.pacer = control.Pacer(self.lockstep, self.follower,
+                                   lambda command: pub.publish(command.payload(fqn, self.lockstep.step_ns)),
+                                   max(offsets.values()), p["clock_topic"])
+        if not self.has_parameter(control.STEP_COUNT):
+            self.declare_parameter(control.STEP_COUNT, 1)
+        from std_srvs.srv import SetBool, Trigger
+
+        def trigger(action):
+            def serve(_request, response):
+                response.success, response.message = action()
+                self._try_step()
+                return response
+            return serve
+
+        def set_paused(request, response):
+            response.success, response.message = self.pacer.pause() if request.data else self.pacer.resume()
+            self._try_step()
+            return response
+
+        actions = {control.PAUSE: self.pacer.pause, control.RESUME: self.pacer.resume,
+                   control.RESET: self.pacer.reset, control.STATE: self.pacer.state,
+                   control.STEP: lambda: self.pacer.step(int(self.get_parameter(control.STEP_COUNT).value))}
+        self._control_services = [self.create_service(Trigger, f"{control.SERVICE_PREFIX}/{name}", trigger(action))
+                         for name, action in actions.items()]
+        self._control_services.append(self.create_service(SetBool, f"{control.SERVICE_PREFIX}/{control.SET_PAUSED}", set_paused))
+
+    def _on_command(self, guard: ProducerGuard, payload: bytes) -> None:
+        if not guard.admit():
+            self._tampered(guard)
+            return
+        self.follower.offer(control.Command.from_payload(payload))
+        self._try_step()
+
+    def _restart(self) -> None:
+        """Begin the next run (a reset): the unit from its spec, stamp 0, settings at their defaults."""
+        ls = self.lockstep
+        self._publish(ls.restart(), 0)
+        ls.mark_published(0.0)
+        unit = getattr(self.stepper, "unit", None)
+        defaults = [Parameter(name, value=unit.default(name)) for name in getattr(unit, "offered", {})]
+        if defaults:
+            self.set_parameters(defaults)
+        self._diagnostics(0, f"run {ls.epoch + 1} started (reset)")
+
+    def _setup_settings(self) -> None:
+        """The unit's runtime settings as ROS parameters, applied at the node's next step."""
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        unit = getattr(self.stepper, "unit", None)
+        offered = getattr(unit, "offered", {})
+        for name, setting in offered.items():
+            descriptor = ParameterDescriptor(description=f"{setting.description} ({setting.unit})".replace(" ()", ""),
+                                             dynamic_typing=True)
+            if not self.has_parameter(name):
+                self.declare_parameter(name, unit.default(name), descriptor)
+            value = self.get_parameter(name).value
+            if value != unit.default(name):
+                unit.request(name, value)  # given at the start: from the first step on
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        unit = getattr(self.stepper, "unit", None)
+        offered = getattr(unit, "offered", {})
+        checked = []
+        try:
+            for param in params:
+                if param.name in offered:
+                    checked.append((param.name, unit.check(param.name, param.value)))
+                elif param.name == control.STEP_COUNT and (not isinstance(param.value, int) or param.value < 1):
+                    raise InputError(control.STEP_COUNT, param.value, "a whole number of steps >= 1")
+        except InputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        for name, value in checked:
+            unit.request(name, value)
+        return SetParametersResult(successful=True)
+
+    def _announce_settings(self) -> None:
+        """A diagnostics status, stamped with the first stamp it affects, for each setting applied."""
+        applied = getattr(getattr(self.stepper, "unit", None), "applied", None)
+        while applied:
+            name, value, stamp = applied.pop(0)
+            message = f"{name} = {value} from t = {stamp / 1e9:.3f} s"
+            self.diag_pub.publish(diagnostics_payload(stamp, [status(
+                self.get_fully_qualified_name(), OK, message, {"event": "setting", name: value, "stamp_ns": stamp})]))
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until every subscriber acknowledged what this node published."""
         for pub in self._all_pubs.values():
             pub.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
+def _named(want: str, names: set[tuple[str, str]]) -> bool:
+    """A node of that name among (namespace, name) pairs: a full name (/ns/name) or a base name."""
+    for ns, name in names:
+        full = f"{ns.rstrip('/')}/{name}"
+        if want == full or want == name:
+            return True
+    return False
 
 
 def _nonfinite_entry(msg: dict) -> str:
@@ -319,61 +560,101 @@ def _nonfinite_entry(msg: dict) -> str:
     return ""
 
 
-def build_twin_from_parameters(node: Node):
-    """The Twin of a node's `config.*` parameters (the embedded default when there are none)."""
-    from windtwin.cosim.config import make_config
-    from windtwin.cosim.twin import build_twin
+def plan_from_parameters(node: Node, settings: dict):
+    """The run's plan: the bring-up's plan file, else planned here from the `config.*`
+    parameters (the embedded default when there are none) or by the `twin_factory`."""
+    from windtwin.cosim.plan import Plan, import_object, make_plan
+
+    source = settings.get("plan_file")
+    if source:
+        if source == PLAN_ON_STDIN:  # the bring-up sends the plan on stdin
+            plan = Plan.from_bytes(sys.stdin.buffer.read(), "plan on stdin")
+        else:
+            plan = Plan.load(source)
+        if plan.namespace != node.get_namespace():
+            raise InputError("plan_file", source, f"a plan for namespace {node.get_namespace()} "
+                             f"(it is for {plan.namespace})", node.get_fully_qualified_name())
+        return plan
+    from windtwin.cosim.config import load_config
 
     flat = {name: param.value for name, param in node.get_parameters_by_prefix("config").items()}
-    config = unflatten({f"config.{k}": v for k, v in flat.items()})
-    config["namespace"] = node.get_namespace()
-    factory = node.get_parameter("twin_factory").value
-    if factory:
-        return load_factory(factory)(config)
-    return build_twin(make_config(config, where=node.get_fully_qualified_name()))
+    factory = settings.get("twin_factory")
+    planner = import_object(factory, "twin_factory") if factory else make_plan
+    config = load_config(unflatten({f"config.{k}": v for k, v in flat.items()}), namespace=node.get_namespace(),
+                         where=node.get_fully_qualified_name(), extensions=getattr(planner, "config_sections", ()))
+    made = planner(config)
+    return getattr(made, "plan", made)
 
 
-def load_factory(spec: str):
-    """The callable named by 'module:function'."""
-    import importlib
+def spin_node(node: LockstepNode, executor=None, stop: list | None = None) -> int:
+    """Spin until the node is done (or a signal lands in `stop`); flush; returns its exit code.
 
-    module, _, name = spec.partition(":")
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError, ValueError):
-        raise InputError("twin_factory", spec, "module:function of an importable twin builder") from None
-
-
-def spin_node(node: LockstepNode, executor=None) -> int:
-    """Spin until the node is done; flush its publishers; returns its exit code."""
+    The executor lets go of the node before this returns: a node still held by an
+    EventsExecutor cannot be destroyed (rclpy's destroy_when_not_in_use waits for it forever)."""
+    own = executor is None
     executor = executor or make_executor(node.context)
     executor.add_node(node)
-    # spin_once in a loop: the EventsExecutor's spin_until_future_complete busy-waits here.
-    while not node.future.done() and node.context.ok():
-        executor.spin_once(timeout_sec=0.1)
-    if not node.future.done():
-        return EXIT_INTERRUPTED
-    node.flush()
-    return node.exit_code
+    try:
+        # spin_once in a loop: the EventsExecutor's spin_until_future_complete busy-waits here.
+        while not node.future.done() and node.context.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+        if stop and not node.future.done():
+            node.stop(f"stopped by {signal.Signals(stop[0]).name}")
+            node.flush(timeout_s=0.5)
+            return EXIT_INTERRUPTED
+        if not node.future.done():
+            return EXIT_INTERRUPTED
+        node.flush()
+        return node.exit_code
+    finally:
+        executor.remove_node(node)
+        if own:
+            executor.shutdown()
+
+
+def die_with_parent() -> None:
+    """Started by a bring-up (WINDTWIN_PARENT_PID): SIGTERM when it dies, even by SIGKILL (Linux
+    prctl PR_SET_PDEATHSIG), and exit at once if it is already gone."""
+    import os
+
+    parent = os.environ.get("WINDTWIN_PARENT_PID")
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
+    except OSError:
+        return
+    if str(os.getppid()) != parent:  # the bring-up died before the prctl took effect
+        sys.exit(EXIT_INTERRUPTED)
 
 
 def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
     """Entry point of `python -m windtwin_ros.node` and the per-node console scripts."""
+    die_with_parent()
     args = sys.argv if args is None else args
-    rclpy.init(args=args)
+    # Our own SIGINT/SIGTERM handlers only note the signal: the spin loop sees it within 0.1 s and
+    # the node ends its run with a last diagnostics message, no exception raised in a callback
+    # (rclpy's default handler makes the executor print FATAL and a traceback).
+    stop = STOP_SIGNALS
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda s, _f: stop.append(s))
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = EXIT_INTERRUPTED
     try:
-        node = LockstepNode(default_name)
-        code = spin_node(node)
+        if not stop:
+            node = LockstepNode(default_name)
+            code = spin_node(node, stop=stop)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         code = EXIT_INTERRUPTED
     except InputError as exc:
         print(f"{default_name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
-        # A Ctrl-C reaches a node twice (terminal and bring-up): let the second not break the exit.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -2,8 +2,10 @@
 
 ROS parameters are flat and typed (bool, int, float, str and lists of one of those), so the
 nested run configuration (`windtwin.cosim.config`) becomes dotted names under `config.`
-(`config.wind.mean`, `config.rate_hz`). A value ROS cannot type (null, an empty list, a list
-of mappings) is stored as its YAML text in a string parameter whose name ends in `__yaml`.
+(`config.wind.speed`, `config.rate_hz`): `RunConfig.to_dict()` flattened, read back by
+`unflatten` and `windtwin.cosim.config.load_config`. A value ROS cannot type (null, an empty
+list, a list of mappings) is stored as its YAML text in a string parameter whose name ends in
+`__yaml`.
 The node's own settings (timeouts, pace, ...) sit next to it; `NODE_DEFAULTS` lists them.
 """
 
@@ -13,21 +15,28 @@ from pathlib import Path
 
 import yaml
 
+from windtwin.cosim.config import RunConfig
+
 YAML_SUFFIX = "__yaml"
+PLAN_ON_STDIN = "<stdin>"  # plan_file value: the plan comes on the node's standard input
 CONFIG_PREFIX = "config"
 
 # The lockstep settings every twin node declares (name -> default).
 NODE_DEFAULTS: dict[str, object] = {
     "role": "",  # which subsystem the node runs (wind, controller, aero, rotor, drivetrain, tower); default: its name
     "pace": "max",  # max, realtime or a factor of real time
-    "timeout_s": 5.0,  # wall seconds without a step before the node reports a missing input and stops
+    "timeout_s": 2.0,  # wall seconds without a step before the node reports a missing input and stops
     "startup_timeout_s": 60.0,  # wall seconds to wait for the graph (0: forever)
     "extra_subscribers": 0,  # subscribers besides the twin's own to wait for on each topic (a recorder)
-    "supervised": False,  # a bring-up supervisor listens to /clock and diagnostics: wait for it too
-    "publish_clock": False,  # publish /clock at each step (one node of the bring-up does)
+    "wait_for_nodes": "",  # comma-separated node names (full or base) that must subscribe to every topic of this node first
+    "start_paused": False,  # the pacer holds at stamp 0 until resumed or stepped (windtwin_ros.control)
+    "supervised": False,  # a bring-up supervisor listens to the diagnostics (and the pacer's topic): wait for it
+    "pacer": False,  # this node paces its turbine (the bring-up's supervisor follows its topic)
+    "clock_topic": "",  # publish simulated time there at each step (one node of a bring-up: /clock); "" none
     "diagnostics_period_s": 1.0,  # simulated seconds between diagnostics messages
     "qos_depth": 1000,  # keep_last depth of every twin topic
-    "twin_factory": "",  # module:function building the Twin from the config (default windtwin.cosim.twin:build_twin)
+    "twin_factory": "",  # module:function planning the run from the config (default windtwin.cosim.plan:make_plan)
+    "plan_file": "",  # the plan the bring-up wrote (windtwin.cosim.plan); empty: plan from the config here
 }
 
 
@@ -74,15 +83,16 @@ def unflatten(flat: dict[str, object], prefix: str = CONFIG_PREFIX) -> dict:
     return out
 
 
-def node_parameters(config: dict, role: str, **settings) -> dict[str, object]:
-    """All parameters of one twin node: its settings (over NODE_DEFAULTS) and the config."""
+def node_parameters(config, role: str, **settings) -> dict[str, object]:
+    """All parameters of one twin node: its settings (over NODE_DEFAULTS) and the config
+    (a RunConfig, or a mapping the node lays over the defaults)."""
     unknown = set(settings) - set(NODE_DEFAULTS) - {"use_sim_time"}
     if unknown:
         raise KeyError(f"unknown node settings {sorted(unknown)}")
     params = dict(NODE_DEFAULTS)
     params.update(settings)
     params["role"] = role
-    params.update(flatten(config))
+    params.update(flatten(config.to_dict() if isinstance(config, RunConfig) else config))
     return params
 
 
@@ -91,7 +101,7 @@ def params_file_text(fully_qualified_name: str, params: dict[str, object]) -> st
     return yaml.safe_dump({fully_qualified_name: {"ros__parameters": params}}, sort_keys=False)
 
 
-def write_params_file(path: str | Path, namespace: str, node: str, config: dict, role: str | None = None,
+def write_params_file(path: str | Path, namespace: str, node: str, config, role: str | None = None,
                       **settings) -> Path:
     """Write the params file of node `node` in `namespace` for a run `config`; returns the path."""
     path = Path(path)

@@ -1,9 +1,13 @@
 """Replay a bag like `ros2 bag play` (`windtwin replay`), or drive a live twin from one.
 
-Play: every selected topic is published with the QoS recorded in its `offered_qos_profiles`,
-the raw CDR payloads as stored, at the pace of their log times divided by `rate`, from
-`start_offset` seconds after the bag's first message, optionally looping and publishing
-/clock from the log time (`--clock`, as `ros2 bag play --clock`).
+Play (`play`): `windtwin.bag.playback.Player` decides which messages go out when (log time
+divided by `rate`, from `start_offset` seconds after the bag's start, optionally looping, a
+topic selection); this module only supplies its publishers: one raw rclpy publisher per
+topic, offering the QoS recorded in its `offered_qos_profiles` (`recorded_qos`), sending the
+CDR payloads as stored, and with `--clock HZ` (as `ros2 bag play --clock`) a /clock at HZ
+carrying the playback's present time, the bag's own /clock left out. `--delay` waits before
+playing, `--wait-for-subscribers N` until every played topic has N subscribers (what a
+publisher sends before a subscriber matches is lost to that subscriber).
 
 Drive (`--drive wind` or `--drive controller`): the bag's `wind/inflow` or `control/command`
 replace the twin's own wind or controller node. `BagStepper` is the lockstep stepper of that
@@ -20,30 +24,23 @@ import threading
 import time
 from typing import Mapping
 
-from windtwin.cosim.topics import CLOCK, PUBLISHES, TOPIC_TYPES
+from windtwin.bag import open_bag, read_messages
+from windtwin.bag.cdr import header_stamp_ns
+from windtwin.cosim.codec import clock_payload
+from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC
 from windtwin.errors import InputError, SimulationError
-from windtwin_ros.lockstep import header_stamp_ns
-
-
-def _bag_topics(path: str) -> tuple[dict[str, str], dict[str, str]]:
-    """(topic -> type, topic -> offered_qos_profiles) of a checked bag."""
-    from windtwin.bag.reader import open_bag
-
-    with open_bag(path) as bag:
-        info = bag.info()
-    return ({t.topic: t.type_name for t in info.topics}, {t.topic: t.offered_qos_profiles for t in info.topics})
+from windtwin_ros.qos import message_class, qos_from_profile, twin_qos
 
 
 class BagStepper:
     """Lockstep stepper that plays node `role`'s topic from a bag, indexed by stamp."""
 
     def __init__(self, twin, role: str, path: str, namespace: str):
-        from windtwin.bag.reader import read_messages
-
         self.role, self.step_ns = role, int(twin.step_ns)
-        rel = PUBLISHES[role]
-        want_type = TOPIC_TYPES[rel]
-        types, _ = _bag_topics(path)
+        topic = twin.wiring.topic_of(role)
+        rel, want_type = topic.name, topic.type
+        with open_bag(path) as bag:
+            types = bag.topics
         candidates = [t for t in types if t == f"{namespace.rstrip('/')}/{rel}"] or \
                      [t for t in types if t.endswith("/" + rel)]
         if not candidates:
@@ -72,28 +69,50 @@ class BagStepper:
         return None
 
 
+def drive_duration(drive: dict[str, str], duration: float | None = None) -> float | None:
+    """The simulated seconds of a driven run: by default as long as every driving bag has its
+    role's topic (the last stamp they all reach); a longer `duration` is refused, since the run
+    would stop at the bag's end. Live sources set no length (None: the configuration's)."""
+    from windtwin.cosim.wiring import TWIN_WIRING
+    from windtwin_ros.bringup import drive_sources
+
+    bags, _ = drive_sources(drive)
+    ends = {}
+    for role, path in bags.items():
+        rel = TWIN_WIRING.topic_of(role).name
+        with open_bag(path) as bag:
+            topics = [t for t in bag.topics if t.endswith("/" + rel)]
+        if not topics:
+            raise InputError("--drive", role, f"a bag with a {rel} topic ({path} has none)")
+        ends[role] = max(header_stamp_ns(m.payload) for m in read_messages(path, topics[:1]))
+    if not ends:
+        return duration
+    length = min(ends.values()) / 1e9
+    if duration is None:
+        return length
+    if not duration <= length + 1e-9:
+        raise InputError("--duration", duration, f"at most {length:g} s, the length of the driving bag")
+    return duration
+
+
 def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-         start_offset: float = 0.0, clock: bool = False, domain_id: int | None = None,
-         wait_for_subscribers_s: float = 0.0, stop=None) -> int:
-    """Publish the bag's messages with their recorded QoS and timing; returns messages published."""
+         start_offset: float = 0.0, clock_hz: float = 0.0, domain_id: int | None = None,
+         wait_for_subscribers: int = 0, wait_for_subscribers_s: float = 0.0, delay_s: float = 0.0,
+         progress=None, stop=None) -> int:
+    """Play the bag with `windtwin.bag.playback.Player` on raw rclpy publishers offering the
+    recorded QoS; returns the number of messages published (not counting /clock).
+
+    clock_hz: publish /clock at this rate (0: none); wait_for_subscribers: wait (until stopped)
+    for that many subscribers on every played topic; wait_for_subscribers_s: wait at most that
+    long for one on each; delay_s: seconds before each pass; progress: a Progress of messages."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
-    from windtwin.bag.reader import read_messages
-    from windtwin_ros.qos import message_class, qos_from_metadata, twin_qos
+    from windtwin.bag.playback import Player, recorded_qos
 
-    if not rate > 0:
-        raise InputError("--rate", rate, "a positive factor")
-    if start_offset < 0:
-        raise InputError("--start-offset", start_offset, "seconds >= 0")
-    types, qos_text = _bag_topics(path)
-    selected = list(topics) if topics else sorted(types)
-    missing = [t for t in selected if t not in types]
-    if missing:
-        raise InputError("--topics", missing, f"topics of {path}: {sorted(types)}")
-    classes = {t: message_class(types[t]) for t in selected}
-    if clock and "/clock" in selected:
-        selected.remove("/clock")
+    player = Player(path, topics=topics, rate=rate, start_offset_s=start_offset, loop=loop,
+                    exclude=[CLOCK_TOPIC] if clock_hz else [])
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     stopping: list[int] = []
@@ -101,50 +120,32 @@ def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] 
     if threading.current_thread() is threading.main_thread():
         old = {s: signal.signal(s, lambda *_: stopping.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
     node = rclpy.create_node("windtwin_player", context=context)
-    published = 0
     try:
-        graph = dict(node.get_topic_names_and_types())
-        for topic in selected:
-            live = graph.get(topic)
-            if live and types[topic] not in live:
-                raise InputError(f"{topic} type", types[topic], f"the type the live graph uses ({live[0]})")
-        pubs = {t: node.create_publisher(classes[t], t, qos_from_metadata(qos_text[t], twin_qos()))
-                for t in selected}
-        clock_pub = node.create_publisher(message_class(CLOCK), "/clock", twin_qos()) if clock else None
-        deadline = time.monotonic() + wait_for_subscribers_s
-        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
-            time.sleep(0.01)
-        while True:
-            t0_wall = None
-            first = None
-            for msg in read_messages(path, selected):
-                if stopping or (stop and stop()):
-                    return published
-                if first is None:
-                    first = msg.log_time_ns
-                offset = msg.log_time_ns - first - int(start_offset * 1e9)
-                if offset < 0:
-                    continue
-                if t0_wall is None:
-                    t0_wall = time.perf_counter()
-                due = t0_wall + offset / 1e9 / rate
-                while (left := due - time.perf_counter()) > 0:
-                    time.sleep(min(left, 0.05))
-                    if stopping:
-                        return published
-                if clock_pub is not None:
-                    m = classes.get("/clock", message_class(CLOCK))()
-                    m.clock.sec, m.clock.nanosec = divmod(msg.log_time_ns, 1_000_000_000)
-                    clock_pub.publish(m)
-                pubs[msg.topic].publish(msg.payload)
-                published += 1
-            if not loop:
-                break
-        from rclpy.duration import Duration
+        pubs = _publishers(node, player, recorded_qos(path))
+        clock_pub = node.create_publisher(message_class(CLOCK), CLOCK_TOPIC, twin_qos()) if clock_hz else None
+        every = [*pubs.values(), *([clock_pub] if clock_pub else [])]
+        should_stop = lambda: bool(stopping) or bool(stop and stop())  # noqa: E731
+        if progress is not None:
+            played = set(player.topics)
+            progress.total = None if loop else sum(t.message_count for t in player.info.topics if t.topic in played)
+        if wait_for_subscribers:
+            _wait_for_count(every, wait_for_subscribers, should_stop, progress)
+        _wait_for_subscribers(every, wait_for_subscribers_s)
 
-        for pub in pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=2.0))
-        return published
+        def publish(topic: str, type_name: str, payload: bytes, log_time_ns: int) -> None:
+            pubs[topic].publish(payload)
+
+        def on_message(count: int, log_time_ns: int) -> None:
+            if progress is not None:
+                progress.update(count, f"t = {(log_time_ns - player.info.start_ns) / 1e9:.2f} s")
+
+        report = player.play(publish, should_stop=should_stop, delay_s=delay_s, clock_hz=clock_hz,
+                             on_clock=(lambda t: clock_pub.publish(clock_payload(t))) if clock_pub else None,
+                             on_message=on_message)
+        if not report.stopped:
+            for pub in every:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+        return report.published
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -152,21 +153,43 @@ def play(path: str, *, rate: float = 1.0, loop: bool = False, topics: list[str] 
             signal.signal(s, handler)
 
 
-def main(argv=None) -> int:
-    import argparse
+def _publishers(node, player, offered) -> dict:
+    """A raw publisher per played topic, of the bag's type, offering the recorded QoS.
 
-    p = argparse.ArgumentParser(prog="windtwin_replay", description="Play an MCAP bag (like ros2 bag play).")
-    p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0)
-    p.add_argument("--loop", action="store_true")
-    p.add_argument("--topics", nargs="+")
-    p.add_argument("--start-offset", type=float, default=0.0)
-    p.add_argument("--clock", action="store_true")
-    args = p.parse_args(sys.argv[1:] if argv is None else argv)
-    n = play(args.bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
-             clock=args.clock)
-    print(f"published {n} messages")
-    return 0
+    The depth is the twin's deep queue, not rosbag2's 10: at `--rate 20` a bag of the twin
+    comes out in bursts, and a reliable subscriber outside the lockstep (a recorder) must not
+    lose any of them. A topic the live graph already carries with another type is refused."""
+    live = dict(node.get_topic_names_and_types())
+    pubs = {}
+    for topic in player.topics:
+        type_name = player.types[topic]
+        if live.get(topic) and type_name not in live[topic]:
+            raise InputError(f"{topic} type", type_name, f"the type the live graph uses ({live[topic][0]})")
+        qos = qos_from_profile(offered[topic], depth=twin_qos().depth)
+        pubs[topic] = node.create_publisher(message_class(type_name), topic, qos)
+    return pubs
+
+
+def _wait_for_count(pubs, count: int, should_stop, progress=None) -> None:
+    """Wait until every publisher has `count` subscribers (or a stop)."""
+    while not should_stop() and min(p.get_subscription_count() for p in pubs) < count:
+        if progress is not None:
+            progress.update(0, f"waiting for {count} subscriber(s) on each of {len(pubs)} topics")
+        time.sleep(0.01)
+
+
+def _wait_for_subscribers(pubs, timeout_s: float) -> None:
+    """Wait up to timeout_s for every publisher to be matched (messages sent before are lost)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs):
+        time.sleep(0.01)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`windtwin_replay [options of windtwin replay's play mode] [--ros-args ...]` (console script)."""
+    from windtwin_ros.commands import PLAY_DESCRIPTION, add_play_arguments, run_play, script_main
+
+    return script_main("windtwin_replay", PLAY_DESCRIPTION, add_play_arguments, run_play, argv)
 
 
 if __name__ == "__main__":

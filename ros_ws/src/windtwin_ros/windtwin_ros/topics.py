@@ -5,7 +5,7 @@ the graph with its types, publisher and subscriber counts (rclpy graph API) and 
 measured over a window by a raw subscription that only counts arrivals (no deserialization,
 so the monitor costs the twin little CPU).
 
-The helpers here (namespace check, the twin's topic list from the topic contract in
+The helpers here (a tool's `--namespace` by the core's one namespace rule, the twin's topic list from the topic contract in
 docs/design.md, message classes by type name, the stamp read straight from CDR bytes, the
 QoS a monitor subscribes with) are pure Python; rclpy is imported only by the functions that
 talk to a live graph.
@@ -14,49 +14,40 @@ talk to a live graph.
 from __future__ import annotations
 
 import re
-import struct
 import time
 from dataclasses import asdict, dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
-from windtwin.cosim import topics as contract
+from windtwin.bag.cdr import header_stamp_ns
+from windtwin.cosim.config.fields import ros_namespace
+from windtwin.cosim.wiring import (CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, TWIN_WIRING,
+                                   Wiring)
 from windtwin.errors import InputError
 
 DEFAULT_NAMESPACE = "/wt1"
 
-# The topic contract (docs/design.md, windtwin.cosim.topics): name relative to the turbine's
-# namespace (a leading "/" means absolute) -> ROS type.
-TWIN_TOPICS: tuple[tuple[str, str], ...] = (
-    *contract.TOPIC_TYPES.items(),
-    ("/clock", contract.CLOCK),
-    (contract.DIAGNOSTICS, contract.DIAGNOSTIC_ARRAY),
-)
+def twin_topic_types(wiring: Wiring = TWIN_WIRING) -> tuple[tuple[str, str], ...]:
+    """(name relative to the turbine's namespace, a leading "/" meaning absolute; ROS type) of
+    every topic of a twin: the wiring table's, /clock and diagnostics."""
+    return (*((t.name, t.type) for t in wiring.topics), (CLOCK_TOPIC, CLOCK), (DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY))
+
+
+TWIN_TOPICS = twin_topic_types()
 
 # The coupling topic whose arrivals give the step rate: one message per lockstep step.
-COUPLING_TOPIC = contract.DRIVETRAIN
-
-_NAME_TOKEN = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+COUPLING_TOPIC = TWIN_WIRING.topic_of("drivetrain").name
 
 
-def normalize_namespace(namespace: str | None) -> str:
-    """`wt1`, `/wt1/` -> `/wt1`; `/` or empty -> `` (root). Raises InputError if not a ROS name."""
-    if namespace is None:
-        return DEFAULT_NAMESPACE
-    text = str(namespace).strip()
-    tokens = [t for t in text.split("/") if t]
-    for token in tokens:
-        if not _NAME_TOKEN.match(token):
-            raise InputError("--namespace", namespace,
-                             "a ROS namespace such as /wt1 (letters, digits, _; "
-                             "each part starting with a letter)")
-    return "/" + "/".join(tokens) if tokens else ""
+def option_namespace(namespace: str | None) -> str:
+    """The `--namespace` of a tool, by the one namespace rule (`ros_namespace`); None: /wt1."""
+    return ros_namespace(DEFAULT_NAMESPACE if namespace is None else namespace, "--namespace")
 
 
 def resolve(namespace: str, relative: str) -> str:
-    """Absolute topic name of a contract topic in `namespace` (already normalized)."""
+    """Absolute topic name of a contract topic in `namespace` (canonical, `/` for the root)."""
     if relative.startswith("/"):
         return relative
-    return f"{namespace}/{relative}"
+    return f"{namespace.rstrip('/')}/{relative}"
 
 
 def twin_topics(namespace: str) -> dict[str, tuple[str, str]]:
@@ -73,18 +64,11 @@ def message_class(type_name: str):
 
 
 def stamp_ns_from_cdr(payload: bytes) -> int | None:
-    """The first field's `builtin_interfaces/Time` of a CDR payload, in nanoseconds.
-
-    Every twin message starts with a time: `std_msgs/Header.stamp` (Vector3Stamped,
-    JointState, DiagnosticArray) or `Clock.clock`. A CDR payload is a 4-byte encapsulation
-    header (byte 1: 0 big-endian, 1 little-endian; OMG DDS-XTypes 1.3, 7.6.3.1.2) then the
-    fields: int32 sec, uint32 nanosec, both 4-aligned at offset 4.
-    """
-    if len(payload) < 12:
+    """The stamp of a twin payload (`windtwin.bag.cdr.header_stamp_ns`), None if it has none."""
+    try:
+        return header_stamp_ns(payload)
+    except InputError:
         return None
-    order = "<" if payload[1] & 1 else ">"
-    sec, nanosec = struct.unpack_from(order + "iI", payload, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 def monitor_qos(depth: int = 1000):
@@ -96,6 +80,17 @@ def monitor_qos(depth: int = 1000):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+def drain(spin_once: Callable[[], None], callbacks: Callable[[], int]) -> None:
+    """Run every callback that is ready now. rclpy's executor alternates: a call that runs a
+    callback, then one that only rebuilds its wait set; so stop after two calls in a row that
+    run nothing (`callbacks()` counts the callbacks run so far)."""
+    idle = 0
+    while idle < 2:
+        before = callbacks()
+        spin_once()
+        idle = idle + 1 if callbacks() == before else 0
 
 
 def rate_from_arrivals(arrivals: Sequence[float]) -> float | None:
