@@ -30,6 +30,7 @@ import numpy as np
 from windtwin.errors import InputError
 
 DEFAULT_WIRING = "windtwin.cosim.wiring:TWIN_WIRING"
+MODAL_WIRING = "windtwin.cosim.wiring:MODAL_WIRING"  # structure.model: modal
 PLAN_FORMAT = "windtwin-plan-1"
 
 
@@ -256,8 +257,15 @@ def make_plan(config=None) -> Plan:
         "tower": tower.spec(),
     }
     summary = {"operating_point": op.as_dict() if op is not None else None}
-    return Plan(config, DEFAULT_WIRING, {"blades": nb, "elements": ne}, step_ns, config.n_steps,
-                config.namespace, specs, summary, plant=plant, trim=op)
+    wiring, dims = DEFAULT_WIRING, {"blades": nb, "elements": ne}
+    if config.structure.model == "modal":
+        from windtwin.cosim.modal_plan import modal_specs
+
+        modal = modal_specs(plant, h, op)
+        dims.update(modal.pop("dims"))
+        specs.update(modal)
+        wiring = MODAL_WIRING
+    return Plan(config, wiring, dims, step_ns, config.n_steps, config.namespace, specs, summary, plant=plant, trim=op)
 
 
 # -- the plan cache ---------------------------------------------------------------------------

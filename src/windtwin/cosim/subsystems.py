@@ -199,6 +199,7 @@ class AeroUnit(Subsystem):
 
     name = "aero"
     feedthrough = {"element_force": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
+                   "element_force_ip": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
                    "rotor_torque": ("wind_speed", "rotor_speed", "pitch", "element_velocity"),
                    "thrust": ("wind_speed", "rotor_speed", "pitch", "element_velocity")}
 
@@ -220,6 +221,9 @@ class AeroUnit(Subsystem):
         )
         self.output_ports = (
             Port("element_force", "effort", "N", ne, "aerodynamic out-of-plane force on each blade element"),
+            # the modal rotor's in-plane load (issue 10's contract); the aero unit of issue 10 replaces it
+            Port("element_force_ip", "effort", "N", ne, "aerodynamic in-plane force on each blade element "
+                 "(direction of rotation)"),
             Port("rotor_torque", "effort", "N m", 1, "aerodynamic torque on the LSS"),
             Port("thrust", "signal", "N", 1, "rotor thrust"),
         )
@@ -246,6 +250,7 @@ class AeroUnit(Subsystem):
                            v_struct=v, rho=self.rho)
         return {
             "element_force": np.asarray(res.element_force, dtype=float).ravel().copy(),
+            "element_force_ip": np.asarray(res.element_inplane_force, dtype=float).ravel().copy(),
             "rotor_torque": _a(res.torque),
             "thrust": _a(res.thrust),
         }

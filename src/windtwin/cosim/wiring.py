@@ -19,8 +19,13 @@ the Jacobi master (`windtwin.cosim.master`), the monolithic reference
 A node whose unit has no inputs (the wind) still waits at every step for the topics of the
 nodes it feeds, so that no producer runs ahead of its consumers (`waits`).
 
-Entry names may carry index sets: `{b}` runs over the blades, `{i}` over the blade elements
-(both 1-based), expanded with the twin's dimensions (`dims`).
+Entry names may carry index sets: `{b}` runs over the blades, `{i}` over the blade elements,
+`{j}` over the tower modes of the modal structure (all 1-based), expanded with the twin's
+dimensions (`dims`).
+
+Two tables: TWIN_WIRING (the paper's structure: flap chains and one fore-aft tower mode) and
+MODAL_WIRING (`structure.model: modal`: the modal rotor and tower of
+windtwin.cosim.modal_units, the rotor between aero and drivetrain; docs/structure.md).
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ DIAGNOSTICS_TOPIC = "diagnostics"
 
 JOINT_FIELDS = ("position", "velocity", "effort")
 VECTOR_AXES = ("x", "y", "z")
-DIM_KEYS = {"b": "blades", "i": "elements"}
+DIM_KEYS = {"b": "blades", "i": "elements", "j": "tower_modes"}
 
 
 @dataclass(frozen=True)
@@ -350,6 +355,78 @@ TWIN_WIRING = Wiring(
         Bond("aero-rotor", ("aero", "element_force"), ("rotor", "element_velocity")),
         Bond("aero-drivetrain", ("aero", "rotor_torque"), ("drivetrain", "rotor_speed")),
         Bond("rotor-tower", ("rotor", "hub_force"), ("tower", "top_velocity")),
+        Bond("controller-drivetrain", ("controller", "generator_torque"), ("drivetrain", "generator_speed")),
+    ),
+)
+
+
+# -- the modal structure's table (structure.model: modal) -----------------------------------------
+ELEMENTS_IP = "blade{b}_elem{i}_ip"
+MODAL_UNITS = "windtwin.cosim.modal_units"
+_KEPT_NODES = ("wind", "controller", "aero", "drivetrain")
+
+MODAL_WIRING = replace(
+    TWIN_WIRING,
+    nodes=tuple(n for n in TWIN_WIRING.nodes if n.name in _KEPT_NODES[:3]) + (
+        Node("rotor", f"{MODAL_UNITS}:ModalRotorUnit",
+             "modal blades (flap 1, flap 2, edge 1) at their azimuths, with gravity and stiffening"),
+        TWIN_WIRING.node("drivetrain"),
+        Node("tower", f"{MODAL_UNITS}:ModalTowerUnit", "tower modes fore-aft 1, 2 and side-to-side 1"),
+    ),
+    topics=(
+        TWIN_WIRING.topic_of("wind"),
+        TWIN_WIRING.topic_of("controller"),
+        Topic("aero/loads", JOINT_STATE, "aero", entries=(
+            Entries(ELEMENTS, effort="element_force"),
+            Entries(ELEMENTS_IP, effort="element_force_ip"),
+            Entries("rotor_torque", effort="rotor_torque"),
+            Entries("thrust", effort="thrust"),
+        )),
+        Topic("rotor/state", JOINT_STATE, "rotor", entries=(
+            Entries(ELEMENTS, velocity="element_velocity"),
+            Entries(ELEMENTS_IP, velocity="element_velocity_ip"),
+            Entries("blade{b}_tip", position="OoPDefl", velocity="IPDefl",
+                    describe={"velocity": "in-plane tip deflection IPDefl (m)"}),
+            Entries("blade{b}_root", position="RootMxc", effort="RootMyc",
+                    describe={"position": "in-plane root moment RootMxc (N m)"}),
+            Entries("tower_mode{j}", effort="tower_force"),
+            Entries("shaft", effort="hub_torque", position="RotThrust",
+                    describe={"position": "force along the shaft RotThrust (N)"}),
+            Entries("tower_base_rotor", position="base_moment_x", effort="base_moment_y",
+                    describe={"position": "rotor's part of the side-side base moment (N m)"}),
+        )),
+        TWIN_WIRING.topic_of("drivetrain"),
+        Topic("tower/state", JOINT_STATE, "tower", frame="tower_top", entries=(
+            Entries("tower_mode{j}", position="tower_displacement", velocity="tower_velocity", effort="tower_force"),
+            Entries("tower_top_fa", position="TTDspFA"),
+            Entries("tower_top_ss", position="TTDspSS"),
+            Entries("tower_base", position="TwrBsMxt", effort="TwrBsMyt",
+                    describe={"position": "side-to-side base moment TwrBsMxt (N m)"}),
+        )),
+    ),
+    connections=(
+        Connection(("drivetrain", "generator_speed"), ("controller", "generator_speed")),
+        Connection(("wind", "wind_speed"), ("aero", "wind_speed")),
+        Connection(("drivetrain", "rotor_speed"), ("aero", "rotor_speed")),
+        Connection(("controller", "pitch"), ("aero", "pitch")),
+        Connection(("rotor", "element_velocity"), ("aero", "element_velocity")),
+        Connection(("aero", "element_force"), ("rotor", "element_force")),
+        Connection(("aero", "element_force_ip"), ("rotor", "element_force_ip")),
+        Connection(("tower", "tower_velocity"), ("rotor", "tower_velocity")),
+        Connection(("drivetrain", "rotor_speed"), ("rotor", "rotor_speed")),
+        Connection(("drivetrain", "rotor_angle"), ("rotor", "rotor_angle")),
+        Connection(("controller", "pitch"), ("rotor", "pitch")),
+        Connection(("rotor", "hub_torque"), ("drivetrain", "aero_torque")),
+        Connection(("controller", "generator_torque"), ("drivetrain", "generator_torque")),
+        Connection(("rotor", "tower_force"), ("tower", "tower_force")),
+        Connection(("rotor", "base_moment_y"), ("tower", "base_moment_y")),
+        Connection(("rotor", "base_moment_x"), ("tower", "base_moment_x")),
+    ),
+    bonds=(
+        Bond("aero-rotor", ("aero", "element_force"), ("rotor", "element_velocity")),
+        Bond("aero-rotor-ip", ("aero", "element_force_ip"), ("rotor", "element_velocity_ip")),
+        Bond("rotor-drivetrain", ("rotor", "hub_torque"), ("drivetrain", "rotor_speed")),
+        Bond("rotor-tower", ("rotor", "tower_force"), ("tower", "tower_velocity")),
         Bond("controller-drivetrain", ("controller", "generator_torque"), ("drivetrain", "generator_speed")),
     ),
 )

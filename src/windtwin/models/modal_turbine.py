@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from windtwin.bondgraph import MTF, BondGraph, C, I, MSe, One, R, Se, TF, Zero
+from windtwin.bondgraph import MTF, BondGraph, C, I, MSe, One, R, Se, Sf, TF, Zero
 from windtwin.errors import InputError
 from windtwin.models.drivetrain import _shaft
 from windtwin.models.modal_blade import (BLADE_MODES, blade_gravity, check_points, mode_direction,
@@ -100,31 +100,14 @@ def modal_turbine_graph(n_blades: int = 3, n_points: int = 3, tower_modes=("fa_1
     tilt = sp.Symbol("tilt")
     bg = BondGraph("modal_turbine")
 
-    def transformer(name, modulus, signals):
-        used = [s for s in signals if sp.Symbol(s) in sp.sympify(modulus).free_symbols]
-        return bg.add(MTF(name, modulus, used) if used else TF(name, modulus))
-
     def feed(part_from, junction_to, modulus, name, signals):
         """A 0-junction's outgoing part: flow = modulus * flow(junction_to), which receives
         modulus times the 0-junction's effort."""
-        tf = transformer(name, modulus, signals)
+        tf = _transformer(bg, name, modulus, signals)
         bg.connect(part_from, tf.port(1))
         bg.connect(tf.port(0), junction_to)
 
-    def drive(junction_from, sum_to, modulus, name, signals):
-        """A 0-junction's incoming part: modulus * flow(junction_from) into the sum."""
-        tf = transformer(name, modulus, signals)
-        bg.connect(junction_from, tf.port(0))
-        bg.connect(tf.port(1), sum_to)
-
-    tower = {}
-    for j in tower_modes:
-        junction = bg.add(One(f"tower_{j}"))
-        bg.connect(junction, bg.add(I(f"I_{j}")))
-        bg.connect(junction, bg.add(C(f"K_{j}", stiffness=True)))
-        bg.connect(junction, bg.add(R(f"B_{j}")))
-        bg.connect(bg.add(MSe(f"Qg_{j}", sp.Symbol(f"Qg_{j}"), signals=())), junction)
-        tower[j] = junction
+    tower = tower_junctions(bg, tower_modes)
 
     spin = bg.add(One("spin"))
     bg.connect(spin, bg.add(I("J_rot")))
@@ -139,6 +122,34 @@ def modal_turbine_graph(n_blades: int = 3, n_points: int = 3, tower_modes=("fa_1
             feed(spin_sum, tower[j], roll, f"roll_{j}", ())
     _drivetrain(bg, rotor, generator)
 
+    blades_on_hub(bg, n_blades, n_points, tower, spin, modulated)
+    _outputs(bg, n_blades, n_points, tower_modes, generator)
+    return bg
+
+
+def _transformer(bg: BondGraph, name: str, modulus, signals):
+    """A TF, or an MTF when the modulus holds one of the signals."""
+    used = [s for s in signals if sp.Symbol(s) in sp.sympify(modulus).free_symbols]
+    return bg.add(MTF(name, modulus, used) if used else TF(name, modulus))
+
+
+def tower_junctions(bg: BondGraph, tower_modes) -> dict:
+    """One 1-junction per tower mode with its I, C, R and the top's gravity force Qg."""
+    tower = {}
+    for j in tower_modes:
+        junction = bg.add(One(f"tower_{j}"))
+        bg.connect(junction, bg.add(I(f"I_{j}")))
+        bg.connect(junction, bg.add(C(f"K_{j}", stiffness=True)))
+        bg.connect(junction, bg.add(R(f"B_{j}")))
+        bg.connect(bg.add(MSe(f"Qg_{j}", sp.Symbol(f"Qg_{j}"), signals=())), junction)
+        tower[j] = junction
+    return tower
+
+
+def blades_on_hub(bg: BondGraph, n_blades: int, n_points: int, tower: dict, spin, modulated: bool) -> None:
+    """The blades (components blade<b>) with their roots driven by the tower junctions (one
+    per tower mode, through the azimuth-modulated base couplings) and the spin junction."""
+    tilt = sp.Symbol("tilt")
     for b in range(1, n_blades + 1):
         names = (f"psi{b}", f"pitch{b}", "Omega")
         blade = bg.add(modal_blade_graph(n_points, modulated=modulated, azimuth=names[0], pitch=names[1],
@@ -150,12 +161,12 @@ def modal_turbine_graph(n_blades: int = 3, n_points: int = 3, tower_modes=("fa_1
         for port in ("v_root_oop", "v_root_ip", "w_root_oop"):
             hub = bg.add(Zero(f"hub{b}_{port}"))
             bg.connect(hub, blade.port(port))
-            for j in tower_modes:
+            for j, junction in tower.items():
                 modulus = base_couplings(j, psi, tilt)[port]
                 if sp.simplify(modulus) != 0:
-                    drive(tower[j], hub, modulus, f"c{b}_{port}_{j}", signals)
-    _outputs(bg, n_blades, n_points, tower_modes, generator)
-    return bg
+                    tf = _transformer(bg, f"c{b}_{port}_{j}", modulus, signals)
+                    bg.connect(junction, tf.port(0))
+                    bg.connect(tf.port(1), hub)
 
 
 def _drivetrain(bg: BondGraph, rotor, generator: str) -> None:
@@ -199,16 +210,24 @@ def residual_matrix():
 
 
 def _outputs(bg: BondGraph, n_blades: int, n_points: int, tower_modes, generator) -> None:
+    tower_rate = {j: bg.effort(f"I_{j}") / sp.Symbol(f"I_{j}") for j in tower_modes}  # q_j''
+    spin_rate = bg.effort("J_rot") / sp.Symbol("J_rot")
+    rotor_part = blade_outputs(bg, n_blades, n_points, tower_modes, tower_rate, spin_rate)
+    rotor_part["x"] -= sp.cos(sp.Symbol("tilt")) * bg.effort("J_rot")  # the spinning rotor's momentum
+    tower_outputs(bg, tower_modes, rotor_part, tower_rate)
+
+
+def blade_outputs(bg: BondGraph, n_blades: int, n_points: int, tower_modes, tower_rate: dict, spin_rate) -> dict:
+    """OoPDefl<b>, IPDefl<b>, RootFxc<b>, RootFyc<b>, RootMyc<b>, RootMxc<b>; returns the
+    rotor's part of the tower-base moments (label y/x -> expression): the moments of the
+    element forces, the weights shifted by the blade modes, less the blade modes' momentum
+    rates. tower_rate (mode -> q_j'') and spin_rate accelerate the blades' rigid remainder."""
     g, tilt, cone, r_hub, height = sp.symbols("g tilt cone r_hub H_tower")
     omega = sp.Symbol("Omega")
     ports = ("v_root_oop", "v_root_ip", "w_root_oop", "w_root_ip")
     residual = residual_matrix()
-    tower_rate = {j: bg.effort(f"I_{j}") / sp.Symbol(f"I_{j}") for j in tower_modes}  # q_j''
-    spin_rate = bg.effort("J_rot") / sp.Symbol("J_rot")
     apex = sp.Matrix([sp.Symbol("x_apex"), 0, height + sp.Symbol("z_apex")])  # from the tower base
-    applied = {"y": sp.Integer(0), "x": sp.Integer(0)}
-    gravity_moment = {"y": sp.Symbol("Mg0_y"), "x": sp.Symbol("Mg0_x")}
-    momentum_rate = {"y": sp.Integer(0), "x": sp.Integer(0)}
+    moment = {"y": sp.Integer(0), "x": sp.Integer(0)}
     axes = {"y": sp.Matrix([0, 1, 0]), "x": sp.Matrix([1, 0, 0])}
     for b in range(1, n_blades + 1):
         psi, theta = sp.Symbol(f"psi{b}"), sp.Symbol(f"pitch{b}")
@@ -241,23 +260,89 @@ def _outputs(bg: BondGraph, n_blades: int, n_points: int, tower_modes, generator
             for i in range(1, n_points + 1):
                 point = apex + sp.Symbol(f"r_{i}") * e_r
                 f_vec = force("oop", i) * e_s + force("ip", i) * e_t
-                applied[label] += point.cross(f_vec).dot(axis)
+                moment[label] += point.cross(f_vec).dot(axis)
             lever = -g * sp.Matrix([0, 0, 1]).cross(axis)
             for k in BLADE_MODES:
                 M, L, S = sp.symbols(f"M_{k} L_{k} S_{k}")
                 shift = q[k] * L * (direction[k][0] * e_s + direction[k][1] * e_t)
-                gravity_moment[label] += lever.dot(shift)
+                moment[label] += lever.dot(shift)
                 v_virtual = axis.cross(apex)
                 base = sp.Matrix([e_s.dot(v_virtual), e_t.dot(v_virtual), -axis.dot(e_t), axis.dot(e_s)])
                 gamma = sp.Matrix([L * direction[k][0], L * direction[k][1], S * direction[k][0],
                                    S * direction[k][1]]) / M
-                momentum_rate[label] += bg.effort(f"blade{b}.M_{k}") * gamma.dot(base)
-    for label in axes:
+                moment[label] -= bg.effort(f"blade{b}.M_{k}") * gamma.dot(base)
+    return moment
+
+
+def tower_outputs(bg: BondGraph, tower_modes, rotor_part: dict, tower_rate: dict) -> None:
+    """TTDspFA, TTDspSS and TwrBsMyt, TwrBsMxt: the rotor's part (rotor_part) plus the
+    weights of the undeflected top (Mg0), the tower modes' gravity moments (g<axis>_<j> q_j)
+    less their angular momentum rates (h<axis>_<j> q_j'')."""
+    total = {}
+    for label in ("y", "x"):
+        total[label] = rotor_part[label] + sp.Symbol(f"Mg0_{label}")
         for j in tower_modes:
-            gravity_moment[label] += sp.Symbol(f"g{label}_{j}") * bg.state(f"K_{j}")
-            momentum_rate[label] += sp.Symbol(f"h{label}_{j}") * tower_rate[j]
-    momentum_rate["x"] += sp.cos(tilt) * bg.effort("J_rot")
+            total[label] += sp.Symbol(f"g{label}_{j}") * bg.state(f"K_{j}")
+            total[label] -= sp.Symbol(f"h{label}_{j}") * tower_rate[j]
     bg.output("TTDspFA", sum(bg.state(f"K_{j}") for j in tower_modes if j.startswith("fa")))
     bg.output("TTDspSS", sum(bg.state(f"K_{j}") for j in tower_modes if j.startswith("ss")))
-    bg.output("TwrBsMyt", applied["y"] + gravity_moment["y"] - momentum_rate["y"])
-    bg.output("TwrBsMxt", applied["x"] + gravity_moment["x"] - momentum_rate["x"])
+    bg.output("TwrBsMyt", total["y"])
+    bg.output("TwrBsMxt", total["x"])
+
+
+# -- the co-simulation split ------------------------------------------------------------------
+# The same graph cut at the bonds between the tower junctions and the hub couplings and at the
+# spin junction: each tower junction's I fixes its flow (integral causality), so the rotor side
+# sees it as a flow source and answers with an effort; the spin's inertia J_rot moves to the
+# drivetrain (its first inertia), which gives the rotor its speed the same way.
+
+def modal_rotor_graph(n_blades: int = 3, n_points: int = 3, tower_modes=("fa_1", "fa_2", "ss_1"),
+                      modulated: bool = True) -> BondGraph:
+    """The rotor unit: the modal blades on a hub moved by flow sources, one per tower mode
+    (Sf v_<j>: the tower's modal velocity q_j') and one for the spin (Sf w_spin: the rotor
+    speed). Their efforts, with the sign of the load the rotor puts on the tower and shaft,
+    are the outputs Q_<j> (generalized force on tower mode j, N) and T_hub (torque on the
+    shaft, N m). Besides the blades' outputs: Mrot_y, Mrot_x, the rotor's part of the tower-base
+    moments (windtwin.models.modal_turbine.blade_outputs), and RotThrust, the force along the
+    shaft on the hub (ElastoDyn's LSShftFxa: the roots' shear along the shaft and the hub's
+    weight). The rigid remainder's inertia is the tower's and the drivetrain's: the root loads
+    leave out its share of the hub's acceleration (the tower top's and the spin's rates)."""
+    tower_modes = check_modal_turbine(n_blades, n_points, tower_modes, "free")
+    bg = BondGraph("modal_rotor")
+    hub = {}
+    for j in tower_modes:
+        junction = bg.add(One(f"hub_{j}"))
+        bg.connect(bg.add(Sf(f"v_{j}")), junction)
+        hub[j] = junction
+    spin = bg.add(One("spin"))
+    bg.connect(bg.add(Sf("w_spin")), spin)
+    blades_on_hub(bg, n_blades, n_points, hub, spin, modulated)
+    zero = {j: sp.Integer(0) for j in tower_modes}
+    rotor_part = blade_outputs(bg, n_blades, n_points, tower_modes, zero, sp.Integer(0))
+    for j in tower_modes:
+        bg.output(f"Q_{j}", -bg.effort(f"v_{j}"))
+    bg.output("T_hub", -bg.effort("w_spin"))
+    bg.output("Mrot_y", rotor_part["y"])
+    bg.output("Mrot_x", rotor_part["x"])
+    # along the shaft: the roots' shear without the precone's centrifugal load (the centrifugal
+    # force is normal to the shaft: the blade's axial tension balances that part), and the hub's weight
+    g, tilt, cone, omega = sp.symbols("g tilt cone Omega")
+    shear = sum(bg.outputs[f"RootFxc{b}"] for b in range(1, n_blades + 1))
+    shear += n_blades * omega**2 * sp.sin(cone) * sp.cos(cone) * sp.Symbol("s_b")
+    bg.output("RotThrust", sp.cos(cone) * shear + sp.Symbol("m_hub") * blade_gravity(0, g, tilt)[0])
+    return bg
+
+
+def modal_tower_graph(tower_modes=("fa_1", "fa_2", "ss_1")) -> BondGraph:
+    """The tower unit: one junction per tower mode (tower_junctions) driven by the rotor's
+    generalized forces (Se Q_<j>, inputs). Outputs v_<j> (modal velocities, the flows the
+    rotor receives), TTDspFA, TTDspSS, and TwrBsMyt, TwrBsMxt without the rotor's part
+    (modal_rotor_graph's Mrot_y, Mrot_x, which the tower unit adds)."""
+    bg = BondGraph("modal_tower")
+    tower = tower_junctions(bg, tower_modes)
+    for j, junction in tower.items():
+        bg.connect(bg.add(Se(f"Q_{j}")), junction)
+        bg.output(f"v_{j}", bg.flow(junction))
+    rate = {j: bg.effort(f"I_{j}") / sp.Symbol(f"I_{j}") for j in tower_modes}
+    tower_outputs(bg, tower_modes, {"y": sp.Integer(0), "x": sp.Integer(0)}, rate)
+    return bg

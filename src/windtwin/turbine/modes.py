@@ -178,7 +178,7 @@ class ModalStructure:
         g = self.geometry
         p.update({"x_apex": g["x_apex"], "z_apex": g["z_apex"], "tilt": g["tilt"], "cone": g["cone"],
                   "r_hub": g["hub_radius"], "g": self.gravity, "J_rot": self.spin_inertia,
-                  "J_hub": self.top["hub_inertia"],
+                  "J_hub": self.top["hub_inertia"], "m_hub": self.top["hub"],
                   "m_b": self.blade["m_b"], "s_b": self.blade["s_b"], "j_b": self.blade["j_b"]})
         p.update(self.drivetrain)
         for j, coef in self.tower_base.items():

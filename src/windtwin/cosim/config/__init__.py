@@ -12,16 +12,16 @@ resolve against the folder of that file. Units are SI and the key names carry th
 (`pitch_deg`).
 
 fields.py: the section base, the checks, the namespace rule; sections.py: wind, controller,
-initial, outputs; run.py: RunConfig (top-level keys, the farm) and the loader.
+initial, outputs, structure; run.py: RunConfig (top-level keys, the farm) and the loader.
 """
 
 from windtwin.cosim.config.fields import NS_PER_S, Section, Source, ros_namespace, setting, step_ns_from_rate
 from windtwin.cosim.config.run import RunConfig, load_config, merge
 from windtwin.cosim.config.sections import (CONTROLLER_KEYS, ControllerSection, InitialSection, OutputsSection,
-                                            WindSection)
+                                            StructureSection, WindSection)
 
 __all__ = [
     "NS_PER_S", "Section", "Source", "ros_namespace", "setting", "step_ns_from_rate", "RunConfig",
     "load_config", "merge", "CONTROLLER_KEYS", "ControllerSection", "InitialSection", "OutputsSection",
-    "WindSection",
+    "StructureSection", "WindSection",
 ]

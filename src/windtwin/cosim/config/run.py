@@ -18,8 +18,8 @@ import yaml
 
 from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, frozen, integer, namespace, number,
                                           plain, rate, section, setting, step_ns_from_rate)
-from windtwin.cosim.config.sections import (ControllerSection, InitialSection, OutputsSection, WindSection,
-                                            turbine_name)
+from windtwin.cosim.config.sections import (ControllerSection, InitialSection, OutputsSection, StructureSection,
+                                            WindSection, turbine_name)
 from windtwin.errors import InputError
 
 # The embedded default wind: IEC 61400-1 normal turbulence (Kaimal) near rated.
@@ -53,6 +53,7 @@ class RunConfig(Section):
     controller: ControllerSection = setting(ControllerSection(), section(ControllerSection))
     initial: InitialSection = setting(InitialSection(), section(InitialSection))
     outputs: OutputsSection = setting(OutputsSection(), section(OutputsSection))
+    structure: StructureSection = setting(StructureSection(), section(StructureSection))
     turbines: tuple[RunConfig, ...] = ()
     extensions: Mapping[str, Any] = dataclasses.field(default_factory=lambda: frozen({}))
 

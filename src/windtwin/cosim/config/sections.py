@@ -1,4 +1,4 @@
-"""The sections of a run configuration: `wind`, `controller`, `initial`, `outputs`.
+"""The sections of a run configuration: `wind`, `controller`, `initial`, `outputs`, `structure`.
 
 Each is a frozen dataclass that owns its keys and their checks. A new key is one field with
 its default and check (`setting(default, check)`); a new section is one such class plus one
@@ -146,6 +146,25 @@ class OutputsSection(Section):
         if self.start_epoch is not None:  # exact decimal seconds, read back to the same nanosecond
             out["start_epoch"] = f"{self.start_epoch // NS_PER_S}.{self.start_epoch % NS_PER_S:09d}"
         return out
+
+
+STRUCTURE_MODELS = ("chain", "modal")
+
+
+def _structure_model(value, key, source):
+    if value not in STRUCTURE_MODELS:
+        raise source.error(key, value, f"one of {', '.join(STRUCTURE_MODELS)}")
+    return value
+
+
+@dataclass(frozen=True)
+class StructureSection(Section):
+    """`structure:` which structural model runs (docs/structure.md): `chain`, the paper's
+    lumped flap chains and one fore-aft tower mode; `modal`, ElastoDyn's degrees of freedom
+    (blade flap 1, flap 2, edge 1 at each blade's azimuth with gravity; tower fore-aft 1 and 2,
+    side-to-side 1: windtwin.cosim.modal_units)."""
+
+    model: str = setting("chain", _structure_model)
 
 
 def turbine_name(value, key, source):

@@ -1,0 +1,237 @@
+"""The modal structure's co-simulation units: the rotor of modal blades and the modal tower.
+
+`structure.model: modal` (windtwin.cosim.config) runs the twin on MODAL_WIRING
+(windtwin.cosim.wiring) with these two units in place of the flap chain and the single
+fore-aft tower mode; the drivetrain stays the paper's (its first inertia becomes the rotor's
+rigid spin inertia, J_rot). The graphs are windtwin.models.modal_turbine's
+`modal_rotor_graph` and `modal_tower_graph`: the assumed-modes turbine cut where the causality
+lets it be cut (docs/structure.md):
+
+- rotor: modal blades (flap 1, flap 2, edge 1 per blade, each at its own azimuth, with gravity,
+  centrifugal stiffening and spin softening), driven by the tower's modal velocities and the
+  rotor speed (flows in) and answering with the generalized forces on the tower modes and the
+  torque on the shaft (efforts out); the aero unit's element forces in and out of plane in,
+  the elements' structural velocities out.
+- tower: the tower's Ritz modes (fore-aft 1 and 2, side-to-side 1) carrying the rigid
+  rotor-nacelle, driven by the rotor's generalized forces, publishing their velocities.
+
+Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy only). The rotor holds its
+inputs over a step and turns its azimuth with the held rotor speed: it steps with the
+signals at mid-step (psi + Omega h / 2) and publishes its outputs at the step's end
+(psi + Omega h), so its periodic loads keep their phase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from windtwin.cosim.subsystem import Port, Subsystem
+from windtwin.linear.modulated import ModulatedLinear
+
+NS = 1e-9
+
+
+def _feedthrough(model: ModulatedLinear, outputs: dict, inputs: dict) -> dict:
+    """Output port -> input ports it depends on directly (any monomial's D block non-zero).
+    outputs: port -> output row indices; inputs: port -> linear input column indices."""
+    n, m = model.n, model.m
+    D = np.any(model.blocks[:, n:, n:n + m] != 0.0, axis=0)
+    return {out: tuple(name for name, cols in inputs.items() if np.any(D[np.ix_(rows, cols)]))
+            for out, rows in outputs.items()}
+
+
+class ModalRotorUnit(Subsystem):
+    """The rotor of modal blades (module docstring).
+
+    spec: model (a ModulatedLinear spec of modal_rotor_graph at the turbine's numbers),
+    n_blades, n_elements, tower_modes, held (the inputs held at the start: port -> array).
+    """
+
+    name = "rotor"
+
+    def __init__(self, model: dict, n_blades: int, n_elements: int, tower_modes: list[str],
+                 held: dict | None = None, parameters: dict | None = None):
+        self.model = ModulatedLinear(**model)
+        self.params = dict(parameters or {})
+        self.n_blades, self.n_elements, self.tower_modes = int(n_blades), int(n_elements), list(tower_modes)
+        nb, n, ntm = self.n_blades, self.n_elements, len(self.tower_modes)
+        ne = nb * n
+        self.state_names = tuple(self.model.states)
+        self.input_ports = (
+            Port("element_force", "effort", "N", ne, "aerodynamic out-of-plane force on each blade element"),
+            Port("element_force_ip", "effort", "N", ne, "aerodynamic in-plane force on each blade element"),
+            Port("tower_velocity", "flow", "m/s", ntm, "tower modal velocities (tower-top velocity per mode)"),
+            Port("rotor_speed", "flow", "rad/s", 1, "rotor (LSS) speed"),
+            Port("rotor_angle", "signal", "rad", 1, "azimuth of blade 1 (0 up)"),
+            Port("pitch", "signal", "rad", 1, "collective pitch"),
+        )
+        self.output_ports = (
+            Port("element_velocity", "flow", "m/s", ne, "out-of-plane structural velocity of each element"),
+            Port("element_velocity_ip", "flow", "m/s", ne, "in-plane structural velocity of each element"),
+            Port("tower_force", "effort", "N", ntm, "generalized force of the rotor on each tower mode"),
+            Port("hub_torque", "effort", "N m", 1, "torque of the rotor on the low-speed shaft"),
+            Port("OoPDefl", "signal", "m", nb, "blade tip deflection out of plane (OpenFAST OoPDefl)"),
+            Port("IPDefl", "signal", "m", nb, "blade tip deflection in plane (OpenFAST IPDefl)"),
+            Port("RootMyc", "signal", "N m", nb, "blade root out-of-plane bending moment (OpenFAST RootMyc)"),
+            Port("RootMxc", "signal", "N m", nb, "blade root in-plane bending moment (OpenFAST RootMxc)"),
+            Port("RotThrust", "signal", "N", 1, "force along the shaft on the hub (OpenFAST RotThrust)"),
+            Port("base_moment_y", "signal", "N m", 1, "the rotor's part of the tower-base fore-aft moment"),
+            Port("base_moment_x", "signal", "N m", 1, "the rotor's part of the tower-base side-side moment"),
+        )
+        self._rows = self._output_rows()
+        self._cols = self._input_cols()
+        self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
+        for name, value in (held or {}).items():
+            self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+        self.feedthrough = _feedthrough(self.model, self._rows, {k: v for k, v in self._cols.items()})
+
+    # -- names ---------------------------------------------------------------------------------
+    def _output_rows(self) -> dict[str, list[int]]:
+        out = self.model.outputs
+        nb, n = self.n_blades, self.n_elements
+        per_blade = lambda fmt: [out.index(fmt.format(b=b)) for b in range(1, nb + 1)]  # noqa: E731
+        per_element = lambda axis: [out.index(f"blade{b}.v{axis}{i}") for b in range(1, nb + 1)  # noqa: E731
+                                    for i in range(1, n + 1)]
+        return {"element_velocity": per_element("oop"), "element_velocity_ip": per_element("ip"),
+                "tower_force": [out.index(f"Q_{j}") for j in self.tower_modes],
+                "hub_torque": [out.index("T_hub")],
+                "OoPDefl": per_blade("OoPDefl{b}"), "IPDefl": per_blade("IPDefl{b}"),
+                "RootMyc": per_blade("RootMyc{b}"), "RootMxc": per_blade("RootMxc{b}"),
+                "RotThrust": [out.index("RotThrust")],
+                "base_moment_y": [out.index("Mrot_y")], "base_moment_x": [out.index("Mrot_x")]}
+
+    def _input_cols(self) -> dict[str, list[int]]:
+        names = self.model.inputs
+        nb, n = self.n_blades, self.n_elements
+        return {"element_force": [names.index(f"blade{b}.Foop{i}") for b in range(1, nb + 1) for i in range(1, n + 1)],
+                "element_force_ip": [names.index(f"blade{b}.Fip{i}") for b in range(1, nb + 1) for i in range(1, n + 1)],
+                "tower_velocity": [names.index(f"v_{j}") for j in self.tower_modes],
+                "rotor_speed": [names.index("w_spin")]}
+
+    def _pack(self, u) -> np.ndarray:
+        vector = np.zeros(self.model.m)
+        for port, cols in self._cols.items():
+            vector[cols] = np.asarray(u[port], dtype=float)
+        return vector
+
+    def _signals(self, u, ahead: float) -> np.ndarray:
+        """The monomials' matrix at the held signals, the azimuth turned by `ahead` seconds."""
+        omega = float(u["rotor_speed"][0])
+        psi = float(u["rotor_angle"][0]) + omega * ahead
+        return self.model.matrix(psi, float(u["pitch"][0]), omega)
+
+    # -- Subsystem -------------------------------------------------------------------------------
+    @classmethod
+    def from_spec(cls, spec: dict) -> "ModalRotorUnit":
+        return cls(**spec)
+
+    def spec(self) -> dict:
+        return {"model": self.model.spec(), "n_blades": self.n_blades, "n_elements": self.n_elements,
+                "tower_modes": list(self.tower_modes), "held": {k: v.copy() for k, v in self.held.items()},
+                "parameters": dict(self.params)}
+
+    def parameters(self):
+        return dict(self.params)
+
+    def state(self):
+        return self.model.x.copy()
+
+    def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
+        return {port: y[rows].copy() for port, rows in self._rows.items()}
+
+    def outputs(self):
+        u = self.held
+        K = self._signals(u, self.model.h)
+        return self._unpack(self.model.output(K, self._pack(u)))
+
+    def do_step(self, t_ns, h_ns, u):
+        self.check_inputs(t_ns, u)
+        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self.model.step(self._signals(self.held, 0.5 * h_ns * NS), self._pack(self.held))
+
+    def trim(self, u) -> None:
+        """The blades' equilibrium under these inputs with the signals frozen at their values."""
+        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self.model.equilibrium(self._signals(self.held, 0.0), self._pack(self.held))
+
+
+class ModalTowerUnit(Subsystem):
+    """The modal tower (module docstring).
+
+    spec: model (a ModulatedLinear spec of modal_tower_graph, no signals), tower_modes, held.
+    """
+
+    name = "tower"
+
+    def __init__(self, model: dict, tower_modes: list[str], held: dict | None = None,
+                 parameters: dict | None = None):
+        self.model = ModulatedLinear(**model)
+        self.params = dict(parameters or {})
+        self.tower_modes = list(tower_modes)
+        ntm = len(self.tower_modes)
+        self.state_names = tuple(self.model.states)
+        self.input_ports = (
+            Port("tower_force", "effort", "N", ntm, "generalized force of the rotor on each tower mode"),
+            Port("base_moment_y", "signal", "N m", 1, "the rotor's part of the tower-base fore-aft moment"),
+            Port("base_moment_x", "signal", "N m", 1, "the rotor's part of the tower-base side-side moment"),
+        )
+        self.output_ports = (
+            Port("tower_velocity", "flow", "m/s", ntm, "tower modal velocities (tower-top velocity per mode)"),
+            Port("tower_displacement", "signal", "m", ntm, "tower modal displacements (tower-top, per mode)"),
+            Port("tower_force", "signal", "N", ntm, "generalized force held"),
+            Port("TTDspFA", "signal", "m", 1, "tower-top fore-aft displacement (OpenFAST TTDspFA)"),
+            Port("TTDspSS", "signal", "m", 1, "tower-top side-to-side displacement (OpenFAST TTDspSS)"),
+            Port("TwrBsMyt", "signal", "N m", 1, "tower-base fore-aft moment (OpenFAST TwrBsMyt)"),
+            Port("TwrBsMxt", "signal", "N m", 1, "tower-base side-to-side moment (OpenFAST TwrBsMxt)"),
+        )
+        out, names = self.model.outputs, self.model.inputs
+        self._rows = {"tower_velocity": [out.index(f"v_{j}") for j in self.tower_modes],
+                      "TTDspFA": [out.index("TTDspFA")], "TTDspSS": [out.index("TTDspSS")],
+                      "TwrBsMyt": [out.index("TwrBsMyt")], "TwrBsMxt": [out.index("TwrBsMxt")]}
+        self._cols = [names.index(f"Q_{j}") for j in self.tower_modes]
+        self._q = [self.model.states.index(f"q_K_{j}") for j in self.tower_modes]
+        self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
+        for name, value in (held or {}).items():
+            self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+        self.K = self.model.matrix(0.0, 0.0, 0.0)  # no signals: one matrix
+        ft = _feedthrough(self.model, {k: v for k, v in self._rows.items()}, {"tower_force": self._cols})
+        self.feedthrough = dict(ft, tower_displacement=(), tower_force=("tower_force",),
+                                TwrBsMyt=ft["TwrBsMyt"] + ("base_moment_y",),
+                                TwrBsMxt=ft["TwrBsMxt"] + ("base_moment_x",))
+
+    @classmethod
+    def from_spec(cls, spec: dict) -> "ModalTowerUnit":
+        return cls(**spec)
+
+    def spec(self) -> dict:
+        return {"model": self.model.spec(), "tower_modes": list(self.tower_modes),
+                "held": {k: v.copy() for k, v in self.held.items()}, "parameters": dict(self.params)}
+
+    def parameters(self):
+        return dict(self.params)
+
+    def state(self):
+        return self.model.x.copy()
+
+    def _pack(self, u) -> np.ndarray:
+        vector = np.zeros(self.model.m)
+        vector[self._cols] = np.asarray(u["tower_force"], dtype=float)
+        return vector
+
+    def outputs(self):
+        y = self.model.output(self.K, self._pack(self.held))
+        out = {port: y[rows].copy() for port, rows in self._rows.items()}
+        out["TwrBsMyt"] = out["TwrBsMyt"] + self.held["base_moment_y"]
+        out["TwrBsMxt"] = out["TwrBsMxt"] + self.held["base_moment_x"]
+        out["tower_displacement"] = self.model.x[self._q].copy()
+        out["tower_force"] = self.held["tower_force"].copy()
+        return out
+
+    def do_step(self, t_ns, h_ns, u):
+        self.check_inputs(t_ns, u)
+        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self.model.step(self.K, self._pack(self.held))
+
+    def trim(self, u) -> None:
+        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self.model.equilibrium(self.K, self._pack(self.held))

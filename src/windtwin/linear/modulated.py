@@ -1,0 +1,139 @@
+"""Equations linear in states and inputs, modulated by a rotor's azimuth, pitch and speed.
+
+The modal rotor's bond graph (windtwin.models.modal_turbine.modal_rotor_graph) is linear in
+its states x and its source inputs u once its modulating signals are held: blade b's azimuth
+psi_b = psi + 2 pi (b - 1) / N, its pitch theta_b = theta (collective) and the rotor speed
+Omega. Its moduli are products of cos and sin of psi_b and theta_b and powers of Omega, so
+
+    [x'; y] = sum_m c_m(psi, theta, Omega) (K_m [x; u; 1]),
+    c_m = cos(psi)^a sin(psi)^b cos(theta)^c sin(theta)^d Omega^e
+
+exactly (expand_trig turns psi_b into psi). `modulated_form(equations, ...)` finds the
+monomials and their matrices K_m from the symbolic equations (sympy, at plan time);
+`ModulatedLinear` evaluates and integrates them with numpy only (a node process imports no
+sympy), with the signals held over a step. Integration: classical Runge-Kutta of order 4 in
+`substeps` equal parts of the step, deterministic; the plan picks the substeps so that the
+fastest mode's omega h stays below MAX_OMEGA_H (the RK4 amplification error per step there is
+below 1e-4 of the mode's amplitude).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from windtwin.errors import InputError
+
+BASE_SIGNALS = ("psi", "pitch", "Omega")
+MAX_OMEGA_H = 0.5
+
+
+def modulated_form(eq, signal_map: dict, values: dict | None = None) -> dict:
+    """The monomials and matrices of `eq` (StateEquations with numeric parameters).
+
+    signal_map: input name of a modulating signal -> (base signal name, offset in rad), e.g.
+    {"psi2": ("psi", 2.094...), "pitch2": ("pitch", 0.0), "Omega": ("Omega", 0.0)}. values:
+    numbers for any parameter still symbolic. Returns a spec: states, inputs (the linear
+    inputs), outputs, exponents (n_mono, 5) over (cos psi, sin psi, cos theta, sin theta,
+    Omega) and blocks (n_mono, n + p, n + m + 1).
+    """
+    import sympy as sp
+
+    cp, s_p, ct, st = sp.symbols("cpsi spsi cth sth")
+    base = {name: sp.Symbol(name) for name in BASE_SIGNALS}
+    inputs = [str(u) for u in eq.u]
+    missing = [name for name in signal_map if name not in inputs]
+    if missing:
+        raise InputError("signal_map", missing, f"inputs of the equations ({inputs})")
+    subs = {}
+    for name, (signal, offset) in signal_map.items():
+        subs[sp.Symbol(name)] = base[signal] + offset if offset else base[signal]
+    linear = [u for u in eq.u if str(u) not in signal_map]
+    if values:
+        params = {sp.Symbol(k): sp.Float(float(v)) for k, v in values.items()}
+        subs.update(params)
+    z = list(eq.x) + linear
+    rows = list(eq.f) + list(eq.g)
+    gens = (cp, s_p, ct, st, base["Omega"])
+    trig = {sp.cos(base["psi"]): cp, sp.sin(base["psi"]): s_p, sp.cos(base["pitch"]): ct,
+            sp.sin(base["pitch"]): st}
+    position = {v: k for k, v in enumerate(z)}
+    terms: dict[tuple, np.ndarray] = {}
+    n_cols = len(z) + 1
+    for r, row in enumerate(rows):
+        row = sp.expand(sp.expand_trig(row.xreplace(subs))).xreplace(trig)
+        leftover = row.free_symbols - set(gens) - set(z)
+        if leftover:
+            raise InputError("equations", sorted(map(str, leftover)), "numbers for every parameter")
+        if row == 0:
+            continue
+        for monomial, coefficient in sp.Poly(row, *z, *gens).terms():
+            powers, signal = monomial[:len(z)], monomial[len(z):]
+            if sum(powers) > 1:
+                raise InputError("equations", str(row)[:80], "equations linear in the states and inputs")
+            c = powers.index(1) if sum(powers) else n_cols - 1
+            block = terms.setdefault(tuple(signal), np.zeros((len(rows), n_cols)))
+            block[r, c] += float(coefficient)
+    exponents = sorted(terms)
+    return {"states": [str(s) for s in eq.states], "inputs": [str(u) for u in linear],
+            "outputs": [str(o) for o in eq.outputs],
+            "exponents": np.array(exponents, dtype=np.int64).reshape(-1, 5),
+            "blocks": np.array([terms[e] for e in exponents]).reshape(-1, len(rows), n_cols)}
+
+
+class ModulatedLinear:
+    """x' = A(s) x + B(s) u + f(s), y = C(s) x + D(s) u + g(s) (see module docstring)."""
+
+    def __init__(self, states, inputs, outputs, exponents, blocks, h: float, substeps: int = 1, x0=None):
+        self.states, self.inputs, self.outputs = list(states), list(inputs), list(outputs)
+        self.exponents = np.asarray(exponents, dtype=np.int64).reshape(-1, 5)
+        self.blocks = np.asarray(blocks, dtype=float)
+        self.n, self.m = len(self.states), len(self.inputs)
+        self.h, self.substeps = float(h), int(substeps)
+        self.x = np.zeros(self.n) if x0 is None else np.array(x0, dtype=float)
+
+    def spec(self) -> dict:
+        return {"states": self.states, "inputs": self.inputs, "outputs": self.outputs,
+                "exponents": self.exponents, "blocks": self.blocks, "h": self.h, "substeps": self.substeps,
+                "x0": self.x.copy()}
+
+    def matrix(self, psi: float, pitch: float, omega: float) -> np.ndarray:
+        """[[A B f]; [C D g]] at the signals."""
+        features = np.array([math.cos(psi), math.sin(psi), math.cos(pitch), math.sin(pitch), omega])
+        weights = np.prod(features ** self.exponents, axis=1)
+        return np.tensordot(weights, self.blocks, axes=1)
+
+    def rates(self, K: np.ndarray, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        n = self.n
+        return K[:n, :n] @ x + K[:n, n:n + self.m] @ u + K[:n, -1]
+
+    def step(self, K: np.ndarray, u: np.ndarray) -> None:
+        """Advance x over one step with the signals (K) and inputs u held (RK4)."""
+        dt = self.h / self.substeps
+        x = self.x
+        for _ in range(self.substeps):
+            k1 = self.rates(K, x, u)
+            k2 = self.rates(K, x + 0.5 * dt * k1, u)
+            k3 = self.rates(K, x + 0.5 * dt * k2, u)
+            k4 = self.rates(K, x + dt * k3, u)
+            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        self.x = x
+
+    def output(self, K: np.ndarray, u: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+        n = self.n
+        x = self.x if x is None else x
+        return K[n:, :n] @ x + K[n:, n:n + self.m] @ u + K[n:, -1]
+
+    def equilibrium(self, K: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """x with x' = 0 at these signals and inputs (least squares where A is singular)."""
+        n = self.n
+        rhs = -(K[:n, n:n + self.m] @ u + K[:n, -1])
+        self.x = np.linalg.lstsq(K[:n, :n], rhs, rcond=None)[0]
+        return self.x
+
+
+def substeps_for(A: np.ndarray, h: float) -> int:
+    """RK4 substeps so that the largest |eigenvalue| of A times the substep <= MAX_OMEGA_H."""
+    fastest = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    return max(1, int(math.ceil(fastest * h / MAX_OMEGA_H)))
