@@ -2,7 +2,8 @@
 
 `modal_specs(plant, h, op)` reduces the turbine to its assumed modes
 (windtwin.turbine.modes.modal_structure, load points at the blade elements' nodes as the
-chain's), derives the rotor's and the tower's bond graphs
+chain's), takes each element's shape values and lever arm as its aerodynamic load sees them
+(`load_weighted`), derives the rotor's and the tower's bond graphs
 (windtwin.models.modal_turbine.modal_rotor_graph, modal_tower_graph) with the turbine's
 numbers, turns them into their signal-modulated linear form (windtwin.linear.modulated) and
 trims them at the operating point `op` (windtwin.cosim.trim): blades at their static
@@ -30,6 +31,32 @@ def modal_parts(plant):
     return modal_structure(plant.turbine, load_points=points, tower_modes=TOWER_MODES)
 
 
+def load_weighted(structure, bem, result) -> dict:
+    """Shape values phi_<k>_<i> and lever arms r_<i> of each element as its distributed load
+    sees them (the BEM result's station loads per unit length, fn and ft).
+
+    The element force F_i = int_i f dr does the work int_i f phi_k dr on mode k (the
+    consistent generalized force, Meirovitch 2001 sec. 8.5), so its shape value is the
+    load-weighted mean of phi_k over the element: flap modes with the out-of-plane load fn,
+    the edge mode with the in-plane load ft. The lever arm is the in-plane load's centroid
+    (the radius at which F_ip,i gives the BEM's element torque), so the shaft carries the
+    aerodynamic torque. Three lumped points at the elements' mass nodes instead give 2.25 m
+    of tip deflection where the stations give 2.99 m (NREL 5-MW, 8 m/s)."""
+    rotor = bem.rotor
+    span = np.clip(np.asarray(rotor.r, dtype=float) - structure.geometry["hub_radius"], 0.0, None)
+    fn, ft = (np.mean(np.asarray(a, dtype=float), axis=0, keepdims=True) for a in (result.fn, result.ft))
+    values = {}
+    for k, mode in structure.blade_modes.items():
+        load = fn if mode.direction == "flap" else ft
+        phi = mode.shape.at(span)[None, :]
+        mean = rotor.element_mean(load * phi)[0] / rotor.element_mean(load)[0]
+        values.update({f"phi_{k}_{i}": float(v) for i, v in enumerate(mean, start=1)})
+    radius = np.asarray(rotor.r, dtype=float)[None, :]
+    lever = rotor.element_mean(ft * radius)[0] / rotor.element_mean(ft)[0]
+    values.update({f"r_{i}": float(v) for i, v in enumerate(lever, start=1)})
+    return values
+
+
 def _model_spec(eq, signal_map: dict, h: float) -> dict:
     form = modulated_form(eq, signal_map)
     n = len(form["states"])
@@ -53,6 +80,8 @@ def modal_specs(plant, h: float, op=None) -> dict:
 
     structure = modal_parts(plant)
     values = structure.parameters()
+    if op is not None:
+        values.update(load_weighted(structure, plant.bem, op.bem))
     nb, ne = structure.n_blades, plant.n_elements
     signals = {f"psi{b}": ("psi", 2 * math.pi * (b - 1) / nb) for b in range(1, nb + 1)}
     signals.update({f"pitch{b}": ("pitch", 0.0) for b in range(1, nb + 1)})
