@@ -214,3 +214,21 @@ def test_a_node_started_by_hand_reads_its_params_file_and_reports_a_missing_grap
                             capture_output=True, text=True, timeout=60, env=env)
     assert result.returncode == 4, result.stderr
     assert "graph incomplete" in result.stderr and "/wt7/aero/loads has 0/3 twin" in result.stderr
+
+
+@pytest.mark.slow
+def test_modal_twin_processes_equal_offline_simulate(tmp_path):
+    """The modal structure's units (structure.model: modal) in seven processes give the offline
+    master's bytes."""
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.twin import build_twin
+    from windtwin.cosim.wiring import MODAL_WIRING
+    from windtwin_ros.bringup import run
+
+    modal = {"structure": {"model": "modal"}, "wind": {"type": "steady", "speed": 8.0}}
+    topics = [f"/wt1/{t.name}" for t in MODAL_WIRING.topics] + ["/clock"]
+    bag = tmp_path / "modal.mcap"
+    summary = run(dict(modal, duration_s=0.5), layout="processes", record=str(bag), domain_id=domain(), echo=None)
+    assert summary.exit_code == 0, summary.format()
+    offline_bag(tmp_path / "offline.mcap", 0.5, factory=lambda c: build_twin(load_config(dict(modal, **c))))
+    assert payload_digest(bag, topics) == payload_digest(tmp_path / "offline.mcap", topics)

@@ -375,7 +375,9 @@ def _root_outputs(model: CanonicalModel, parts, n, modes):
 
 
 def _params(*exprs) -> dict:
+    """Parameter symbols of the expressions (of a mapping: of its values, not its keys)."""
     names = {}
+    exprs = [v for e in exprs for v in (e.values() if isinstance(e, dict) else [e])]
     for e in exprs:
         for s in sp.sympify(e).free_symbols:
             if not (s.name.startswith(("x_", "v_", "pd_")) or s.name in _INPUT_NAMES or s.name.startswith("F")):
