@@ -52,9 +52,9 @@ def test_the_docs_table_lists_every_channel_with_its_unit_and_exponent():
 
 def test_woehler_exponents_by_component():
     for c in CHANNELS:
-        if c.name.startswith(("OoPDefl", "RootFxc")):
+        if c.name.startswith(("OoPDefl", "IPDefl", "RootFxc", "RootMyc", "RootMxc")):
             assert c.woehler_m == 10
-        elif c.name in ("TTDspFA", "YawBrFxp"):
+        elif c.name in ("TTDspFA", "TTDspSS", "YawBrFxp", "TwrBsMyt", "TwrBsMxt"):
             assert c.woehler_m == 4
         elif c.name in ("Time", "Azimuth"):
             assert c.woehler_m is None

@@ -90,7 +90,10 @@ def test_step_values_equal_the_export_of_the_same_messages(tmp_path):
     exported = read_channels(bag)
     live = step_values(step_messages(20_000_000))
     for name in CHANNEL_NAMES:
-        assert exported.column(name)[-1] == pytest.approx(live[name]), name
+        if name in exported.missing:  # the modal structure's own channels: NaN live, left out of the export
+            assert math.isnan(live[name]), name
+        else:
+            assert exported.column(name)[-1] == pytest.approx(live[name]), name
 
 
 def test_step_values_missing_topic_is_nan_and_mixed_stamps_refused():

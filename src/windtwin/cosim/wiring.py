@@ -387,7 +387,7 @@ MODAL_WIRING = replace(
             Entries(ELEMENTS_IP, velocity="element_velocity_ip"),
             Entries("blade{b}_tip", position="OoPDefl", velocity="IPDefl",
                     describe={"velocity": "in-plane tip deflection IPDefl (m)"}),
-            Entries("blade{b}_root", position="RootMxc", effort="RootMyc",
+            Entries("blade{b}_root_moment", position="RootMxc", effort="RootMyc",
                     describe={"position": "in-plane root moment RootMxc (N m)"}),
             Entries("tower_mode{j}", effort="tower_force"),
             Entries("shaft", effort="hub_torque", position="RotThrust",
@@ -398,10 +398,10 @@ MODAL_WIRING = replace(
         TWIN_WIRING.topic_of("drivetrain"),
         Topic("tower/state", JOINT_STATE, "tower", frame="tower_top", entries=(
             Entries("tower_mode{j}", position="tower_displacement", velocity="tower_velocity", effort="tower_force"),
-            Entries("tower_top_fa", position="TTDspFA"),
-            Entries("tower_top_ss", position="TTDspSS"),
-            Entries("tower_base", position="TwrBsMxt", effort="TwrBsMyt",
-                    describe={"position": "side-to-side base moment TwrBsMxt (N m)"}),
+            Entries("TTDspFA", position="TTDspFA"),
+            Entries("TTDspSS", position="TTDspSS"),
+            Entries("TwrBsMyt", effort="TwrBsMyt"),
+            Entries("TwrBsMxt", effort="TwrBsMxt"),
         )),
     ),
     connections=(

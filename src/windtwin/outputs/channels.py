@@ -59,12 +59,22 @@ class Source:
 
 @dataclass(frozen=True)
 class Channel:
+    """One OpenFAST channel. `modal`: where the modal structure (structure.model: modal,
+    MODAL_WIRING) gives it, when not from `source`; a run gives the first of the two its
+    messages carry (a chain run has no modal entries, a modal run none of the chain's)."""
+
     name: str
     unit: str
     meaning: str
     source: Source | None  # None: Time (the header stamps)
     woehler_m: float | None
     note: str = ""
+    modal: Source | None = None
+    modal_note: str = ""
+
+    @property
+    def sources(self) -> tuple[Source, ...]:
+        return tuple(s for s in (self.source, self.modal) if s is not None)
 
     @property
     def bare_unit(self) -> str:
@@ -76,6 +86,11 @@ _OOP_NOTE = ("windtwin: flap displacement of the outer lumped blade element rela
              "at that element's mass centre (about 49 m of 61.5 m span on the NREL 5-MW with 3 "
              "elements), not the tip")
 _ROOT_NOTE = "windtwin: flapwise force the blade root exerts on the hub (the rotor/tower bond)"
+_MODAL_TIP_NOTE = "windtwin (modal): at the tip, from the blade's mode shapes (flap 1, flap 2, edge 1)"
+_MODAL_ROOT_NOTE = ("windtwin (modal): the blade's load on the hub about the root, in the coned, pitched "
+                    "frame; without the rigid blade's share of the hub's acceleration")
+_MODAL_BASE_NOTE = ("windtwin (modal): the moments of the loads and the displaced weights about the base, "
+                    "less the rate of angular momentum (not the spinning rotor's)")
 _PITCH_NOTE = "windtwin: the collective pitch command; the actuator is ideal, so blades 1-3 are equal"
 
 CHANNELS: tuple[Channel, ...] = (
@@ -97,7 +112,9 @@ CHANNELS: tuple[Channel, ...] = (
             M_OTHER),
     Channel("RotThrust", "(kN)", "Rotor thrust", Source(AERO, "thrust", "effort", KILO), M_OTHER,
             "windtwin: the aerodynamic thrust; OpenFAST's is the low-speed shaft force (LSShftFxa), "
-            "which also carries the rotor weight along the tilted shaft"),
+            "which also carries the rotor weight along the tilted shaft",
+            modal=Source(ROTOR, "shaft", "position", KILO),
+            modal_note="windtwin: the force along the shaft on the hub, rotor weight included (LSShftFxa)"),
     Channel("RotTorq", "(kN-m)", "Low-speed shaft torque", Source(DRIVETRAIN, "rotor", "effort", KILO), M_OTHER),
     Channel("HSShftTq", "(kN-m)", "High-speed shaft torque", Source(DRIVETRAIN, "generator", "effort", KILO),
             M_OTHER),
@@ -106,15 +123,25 @@ CHANNELS: tuple[Channel, ...] = (
     Channel("RtAeroMxh", "(N-m)", "Rotor aerodynamic torque (hub x)", Source(AERO, "rotor_torque", "effort"), M_OTHER,
             "windtwin: quasi-steady BEM"),
     Channel("TTDspFA", "(m)", "Tower-top fore-aft deflection", Source(TOWER, "tower_top_fa", "position"), M_TOWER,
-            "windtwin: the tower's first fore-aft mode at the top"),
+            "windtwin: the tower's first fore-aft mode at the top",
+            modal=Source(TOWER, "TTDspFA", "position"), modal_note="windtwin: the fore-aft Ritz modes 1 and 2 at the top"),
     Channel("YawBrFxp", "(kN)", "Tower-top fore-aft shear force", Source(TOWER, "tower_top_fa", "effort", KILO),
             M_TOWER, "windtwin: the force held on the tower top: the sum of the blade root forces of the step before"),
-    Channel("OoPDefl1", "(m)", "Blade 1 out-of-plane tip deflection",
-            Source(ROTOR, "blade1_elem" + OUTER, "position"), M_BLADE, _OOP_NOTE),
-    Channel("OoPDefl2", "(m)", "Blade 2 out-of-plane tip deflection",
-            Source(ROTOR, "blade2_elem" + OUTER, "position"), M_BLADE, _OOP_NOTE),
-    Channel("OoPDefl3", "(m)", "Blade 3 out-of-plane tip deflection",
-            Source(ROTOR, "blade3_elem" + OUTER, "position"), M_BLADE, _OOP_NOTE),
+    *(Channel(f"OoPDefl{b}", "(m)", f"Blade {b} out-of-plane tip deflection",
+              Source(ROTOR, f"blade{b}_elem" + OUTER, "position"), M_BLADE, _OOP_NOTE,
+              modal=Source(ROTOR, f"blade{b}_tip", "position"), modal_note=_MODAL_TIP_NOTE) for b in (1, 2, 3)),
+    *(Channel(f"IPDefl{b}", "(m)", f"Blade {b} in-plane tip deflection", None, M_BLADE, "",
+              modal=Source(ROTOR, f"blade{b}_tip", "velocity"), modal_note=_MODAL_TIP_NOTE) for b in (1, 2, 3)),
+    *(Channel(f"RootMyc{b}", "(kN-m)", f"Blade {b} out-of-plane root bending moment", None, M_BLADE, "",
+              modal=Source(ROTOR, f"blade{b}_root_moment", "effort", KILO), modal_note=_MODAL_ROOT_NOTE) for b in (1, 2, 3)),
+    *(Channel(f"RootMxc{b}", "(kN-m)", f"Blade {b} in-plane root bending moment", None, M_BLADE, "",
+              modal=Source(ROTOR, f"blade{b}_root_moment", "position", KILO), modal_note=_MODAL_ROOT_NOTE) for b in (1, 2, 3)),
+    Channel("TTDspSS", "(m)", "Tower-top side-to-side deflection", None, M_TOWER, "",
+            modal=Source(TOWER, "TTDspSS", "position"), modal_note="windtwin: the side-to-side Ritz mode at the top"),
+    Channel("TwrBsMyt", "(kN-m)", "Tower-base fore-aft (pitch) moment", None, M_TOWER, "",
+            modal=Source(TOWER, "TwrBsMyt", "effort", KILO), modal_note=_MODAL_BASE_NOTE),
+    Channel("TwrBsMxt", "(kN-m)", "Tower-base side-to-side (roll) moment", None, M_TOWER, "",
+            modal=Source(TOWER, "TwrBsMxt", "effort", KILO), modal_note=_MODAL_BASE_NOTE),
     Channel("RootFxc1", "(kN)", "Blade 1 out-of-plane root shear force", Source(ROTOR, "blade1_root", "effort", KILO),
             M_BLADE, _ROOT_NOTE),
     Channel("RootFxc2", "(kN)", "Blade 2 out-of-plane root shear force", Source(ROTOR, "blade2_root", "effort", KILO),
@@ -195,8 +222,10 @@ class ChannelCollector:
     """
 
     def __init__(self, channels: Iterable[Channel] = CHANNELS):
-        self.channels = tuple(c for c in channels if c.source is not None)
-        self.topics = {c.source.topic for c in self.channels}
+        self.channels = tuple(c for c in channels if c.sources)
+        # one column per (channel, source): a channel takes the first source a run gives
+        self.columns = tuple((c, s) for c in self.channels for s in c.sources)
+        self.topics = {s.topic for _, s in self.columns}
         self._rows: dict[str, dict[int, list[float]]] = {t: {} for t in self.topics}
         self._index: dict[tuple[str, tuple], list[int | None]] = {}
 
@@ -204,11 +233,11 @@ class ChannelCollector:
         key = (topic, names)
         if key not in self._index:
             found = []
-            for c in self.channels:
-                if c.source.topic != topic or c.source.entry is None:
+            for _, source in self.columns:
+                if source.topic != topic or source.entry is None:
                     found.append(None)
                     continue
-                entry = c.source.entry
+                entry = source.entry
                 if entry.endswith(OUTER):
                     entry = _outer_element(names, entry)
                 found.append(names.index(entry) if entry in names else -1)
@@ -220,17 +249,17 @@ class ChannelCollector:
             return
         stamp = join_stamp(msg["header"]["stamp"])
         names = tuple(msg.get("name", ()))
-        index = self._indices(topic, names) if names else [None] * len(self.channels)
+        index = self._indices(topic, names) if names else [None] * len(self.columns)
         row = []
-        for c, i in zip(self.channels, index):
-            if c.source.topic != topic:
+        for (_, source), i in zip(self.columns, index):
+            if source.topic != topic:
                 continue
-            if c.source.entry is None:
-                row.append(float(msg["vector"][c.source.field]))
-            elif i is None or i < 0 or i >= len(msg[c.source.field]):
+            if source.entry is None:
+                row.append(float(msg["vector"][source.field]))
+            elif i is None or i < 0 or i >= len(msg[source.field]):
                 row.append(math.nan)
             else:
-                row.append(float(msg[c.source.field][i]))
+                row.append(float(msg[source.field][i]))
         self._rows[topic][stamp] = row
 
     def result(self, description: str = "", namespace: str = "") -> ChannelData:
@@ -242,20 +271,23 @@ class ChannelCollector:
         columns: dict[str, np.ndarray] = {}
         position = {t: 0 for t in self.topics}
         missing: dict[str, str] = {}
-        for c in self.channels:
-            topic = c.source.topic
+        for c, source in self.columns:
+            topic = source.topic
             k = position[topic]
             position[topic] += 1
+            if c.name in columns:
+                continue  # an earlier source gave it
             if topic not in present:
-                missing[c.name] = f"no {topic} messages"
+                missing.setdefault(c.name, f"no {topic} messages")
                 continue
             values = np.array([self._rows[topic][s][k] for s in stamps], dtype=float)
             if np.isnan(values).all() and len(values):
-                missing[c.name] = f"no entry {c.source.entry!r} with a {c.source.field} in {topic}"
+                missing.setdefault(c.name, f"no entry {source.entry!r} with a {source.field} in {topic}")
                 continue
-            values = values * c.source.scale
-            if c.source.wrap is not None:
-                values = np.mod(values, c.source.wrap)
+            missing.pop(c.name, None)
+            values = values * source.scale
+            if source.wrap is not None:
+                values = np.mod(values, source.wrap)
             columns[c.name] = values
         time = np.array(stamps, dtype=np.int64) / 1e9  # correctly rounded: 3 s is 3.0
         kept = [TIME] + [c for c in self.channels if c.name in columns]
@@ -266,7 +298,7 @@ class ChannelCollector:
 
 # The entries of the live channels topic, in table order: every channel with a source (Time is
 # the message's header stamp).
-LIVE_CHANNELS: tuple[Channel, ...] = tuple(c for c in CHANNELS if c.source is not None)
+LIVE_CHANNELS: tuple[Channel, ...] = tuple(c for c in CHANNELS if c.sources)
 
 
 def step_values(messages: dict[str, dict]) -> dict[str, float]:

@@ -51,7 +51,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 # are at most a step apart, so the newest few of each always share a step.
 DEPTH = 4
 CHANNEL_NAMES = [c.name for c in LIVE_CHANNELS]
-INPUT_TOPICS = tuple(sorted({c.source.topic for c in LIVE_CHANNELS}))
+INPUT_TOPICS = tuple(sorted({s.topic for c in LIVE_CHANNELS for s in c.sources}))
 
 
 def view_outputs(namespace: str) -> tuple[tuple[str, str], ...]:
