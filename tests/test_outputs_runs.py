@@ -33,8 +33,9 @@ def channels(bag):
 def test_channels_equal_the_bag_series(bag, channels):
     series = bag_series(bag)  # the plots' own reader of the same topics (log times, SI units)
     # every channel the chain structure gives; the modal structure's own are missing
-    assert channels.names == tuple(c.name for c in CHANNELS if c.source is not None)
-    assert set(channels.missing) == {c.name for c in CHANNELS if c.source is None}
+    modal_only = {c.name for c in CHANNELS if c.source is None and c.modal is not None}
+    assert channels.names == tuple(c.name for c in CHANNELS if c.name not in modal_only)
+    assert set(channels.missing) == modal_only
     assert len(channels.time) == int(DURATION_S * 100) + 1
     assert channels.time == pytest.approx(series["t_rotor_speed"], abs=1e-12)
     expected = {

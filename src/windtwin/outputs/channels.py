@@ -60,8 +60,9 @@ class Source:
 @dataclass(frozen=True)
 class Channel:
     """One OpenFAST channel. `modal`: where the modal structure (structure.model: modal,
-    MODAL_WIRING) gives it, when not from `source`; a run gives the first of the two its
-    messages carry (a chain run has no modal entries, a modal run none of the chain's)."""
+    MODAL_WIRING) gives it, when not from `source` (the chain structure's). A run gives the
+    channel from the modal entries when its messages carry them, else from `source` (a chain
+    run has no modal entries)."""
 
     name: str
     unit: str
@@ -74,7 +75,7 @@ class Channel:
 
     @property
     def sources(self) -> tuple[Source, ...]:
-        return tuple(s for s in (self.source, self.modal) if s is not None)
+        return tuple(s for s in (self.modal, self.source) if s is not None)
 
     @property
     def bare_unit(self) -> str:
@@ -223,7 +224,7 @@ class ChannelCollector:
 
     def __init__(self, channels: Iterable[Channel] = CHANNELS):
         self.channels = tuple(c for c in channels if c.sources)
-        # one column per (channel, source): a channel takes the first source a run gives
+        # one column per (channel, source): a channel takes the first source a run gives (modal first)
         self.columns = tuple((c, s) for c in self.channels for s in c.sources)
         self.topics = {s.topic for _, s in self.columns}
         self._rows: dict[str, dict[int, list[float]]] = {t: {} for t in self.topics}

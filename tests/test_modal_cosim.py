@@ -1,0 +1,131 @@
+"""The modal structure in the co-simulation (structure.model: modal) against OpenFAST v5.0.0.
+
+One 60 s run of the NREL 5-MW in steady 8 m/s wind with the baseline torque law and pitch 0
+(the controller the reference run used: tests/data/openfast_nrel5mw/SOURCE.md) is compared,
+mean over its last 30 s, with OpenFAST's steady_8_baseline_vs.tsv over 60-120 s: tip
+out-of-plane deflection and tower-top fore-aft displacement within 10 %, the shaft force
+RotThrust within 10 %. The 1P of the in-plane root moment (gravity on the rotating blade) is
+checked against the blade's weight times its centre of mass radius from the turbine's mass
+distribution (independent of the modal reduction), and the 1P of the in-plane tip deflection
+against OpenFAST's. Then: every bond of MODAL_WIRING audited, the offline run deterministic,
+and the OpenFAST channels of a modal bag equal to the units' outputs.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from windtwin.cosim.config import load_config
+from windtwin.cosim.master import Master
+from windtwin.cosim.plan import make_plan
+
+pytestmark = pytest.mark.slow
+
+OPENFAST = Path(__file__).parent / "data" / "openfast_nrel5mw" / "steady_8_baseline_vs.tsv"
+MODAL_8MS = {"structure": {"model": "modal"}, "wind": {"type": "steady", "speed": 8.0},
+             "controller": {"type": "static"}, "duration_s": 60.0}
+
+
+def openfast_columns() -> dict[str, np.ndarray]:
+    names = OPENFAST.read_text().splitlines()[0].split("\t")
+    values = np.loadtxt(OPENFAST, skiprows=2)
+    return {name: values[:, k] for k, name in enumerate(names)}
+
+
+def one_p(azimuth: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Mean and 1P amplitude of y by least squares on 1, cos, sin of the azimuth and of 3 x it."""
+    X = np.column_stack([np.ones_like(azimuth), np.cos(azimuth), np.sin(azimuth), np.cos(3 * azimuth),
+                         np.sin(3 * azimuth)])
+    c = np.linalg.lstsq(X, y, rcond=None)[0]
+    return float(c[0]), float(math.hypot(c[1], c[2]))
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return make_plan(load_config(MODAL_8MS))
+
+
+@pytest.fixture(scope="module")
+def run(plan):
+    return Master(plan.twin()).run(plan.n_steps)
+
+
+@pytest.fixture(scope="module")
+def openfast():
+    data = openfast_columns()
+    keep = data["Time"] >= 60.0
+    return {k: v[keep] for k, v in data.items()}
+
+
+def last_half(run, node, port, index=0):
+    keep = run.t >= run.t[-1] / 2
+    return run.outputs[node][port][keep, index]
+
+
+@pytest.mark.parametrize("ours, theirs", [(("rotor", "OoPDefl"), "OoPDefl1"), (("tower", "TTDspFA"), "TTDspFA")])
+def test_steady_8_deflections_within_10_percent_of_openfast(run, openfast, ours, theirs):
+    twin, reference = float(np.mean(last_half(run, *ours))), float(np.mean(openfast[theirs]))
+    assert abs(twin / reference - 1) < 0.10, (twin, reference)
+
+
+def test_steady_8_shaft_force_is_thrust_plus_the_rotor_weight_along_the_tilted_shaft(run, openfast, plan):
+    shaft = float(np.mean(last_half(run, "rotor", "RotThrust")))
+    aero = float(np.mean(last_half(run, "aero", "thrust")))
+    assert abs(shaft * 1e-3 / np.mean(openfast["RotThrust"]) - 1) < 0.10
+    turbine = plan.plant.turbine
+    blades = turbine.n_blades * np.trapezoid(turbine.blade_structure.mass, turbine.blade_structure.span)
+    weight = (blades + turbine.hub_mass) * 9.80665 * math.sin(abs(turbine.shaft_tilt))
+    assert abs((shaft - aero) / weight - 1) < 0.10, (shaft - aero, weight)
+
+
+def test_in_plane_root_moment_1p_is_the_blade_weight_times_its_centre_of_mass(run, plan):
+    turbine = plan.plant.turbine
+    blade = turbine.blade_structure
+    first_moment = np.trapezoid(blade.mass * blade.span, blade.span)  # about the root, kg m
+    estimate = 9.80665 * math.cos(turbine.shaft_tilt) * first_moment
+    _, amplitude = one_p(last_half(run, "drivetrain", "rotor_angle"), last_half(run, "rotor", "RootMxc"))
+    assert abs(amplitude / estimate - 1) < 0.05, (amplitude, estimate)
+
+
+def test_in_plane_tip_deflection_1p_within_10_percent_of_openfast(run, openfast):
+    _, twin = one_p(last_half(run, "drivetrain", "rotor_angle"), last_half(run, "rotor", "IPDefl"))
+    _, reference = one_p(np.radians(openfast["Azimuth"]), openfast["IPDefl1"])
+    assert abs(twin / reference - 1) < 0.10, (twin, reference)
+
+
+def test_every_bond_of_the_modal_wiring_is_audited(run):
+    from windtwin.cosim.wiring import MODAL_WIRING
+
+    assert set(run.audits) == {b.name for b in MODAL_WIRING.bonds}
+    assert all(math.isfinite(a.energy_residual) for a in run.audits.values())
+
+
+def test_offline_modal_run_is_deterministic(plan):
+    outputs = []
+    for _ in range(2):
+        result = Master(plan.twin()).run(200)
+        outputs.append({f"{n}.{p}": v.tobytes() for n, ports in result.outputs.items() for p, v in ports.items()})
+    assert outputs[0] == outputs[1]
+
+
+def test_openfast_channels_of_a_modal_bag_are_the_units_outputs(plan, tmp_path):
+    from windtwin.bag.writer import BagWriter
+    from windtwin.outputs.channels import read_channels
+
+    bag = tmp_path / "modal.mcap"
+    with BagWriter(bag) as writer:
+        result = Master(plan.twin()).run(50, writer=writer)
+    channels = read_channels(bag)
+    expected = {"OoPDefl1": (("rotor", "OoPDefl", 0), 1.0), "IPDefl2": (("rotor", "IPDefl", 1), 1.0),
+                "RootMyc1": (("rotor", "RootMyc", 0), 1e-3), "RootMxc3": (("rotor", "RootMxc", 2), 1e-3),
+                "RotThrust": (("rotor", "RotThrust", 0), 1e-3), "TTDspFA": (("tower", "TTDspFA", 0), 1.0),
+                "TTDspSS": (("tower", "TTDspSS", 0), 1.0), "TwrBsMyt": (("tower", "TwrBsMyt", 0), 1e-3),
+                "TwrBsMxt": (("tower", "TwrBsMxt", 0), 1e-3)}
+    for name, ((node, port, index), scale) in expected.items():
+        column = channels.column(name)
+        assert column[-1] == pytest.approx(result.outputs[node][port][-1, index] * scale, rel=1e-12), name
+    assert {"RootFxc1", "YawBrFxp"} <= set(channels.missing)  # the chain's own entries
