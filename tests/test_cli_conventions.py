@@ -20,7 +20,8 @@ from windtwin.terminal import UNIT_SUFFIXES, figure, split_key
 KEY = re.compile(r"^[a-z][a-z0-9_]*$")
 DIMENSIONLESS = {"cp", "ct", "cq", "tsr", "real_time_factor", "steps", "converged", "region", "turbine", "bag",
                  "n_elements", "namespace", "nodes", "missing", "messages", "total", "bonds", "blade_nodes",
-                 "blade_edges", "notes", "frequencies", "blade", "drivetrain", "tower", "plots", "curve", "files"}
+                 "blade_edges", "notes", "frequencies", "blade", "drivetrain", "tower", "plots", "curve", "files",
+                 "openfast"}
 
 
 def keys_of(data, into=None):
@@ -30,7 +31,7 @@ def keys_of(data, into=None):
         for key, value in data.items():
             into.add(key)
             if key not in ("blade", "drivetrain", "tower", "bonds", "nodes", "messages", "blade_tip_flap_m",
-                           "energy_residual_j", "frequencies"):
+                           "energy_residual_j", "frequencies", "openfast"):  # openfast: channel names
                 keys_of(value, into)
     elif isinstance(data, list):
         for item in data:

@@ -129,3 +129,23 @@ def test_openfast_channels_of_a_modal_bag_are_the_units_outputs(plan, tmp_path):
         column = channels.column(name)
         assert column[-1] == pytest.approx(result.outputs[node][port][-1, index] * scale, rel=1e-12), name
     assert {"RootFxc1", "YawBrFxp"} <= set(channels.missing)  # the chain's own entries
+
+
+def test_steady_json_of_the_modal_structure_carries_openfast_channels(capsys):
+    import json
+
+    from test_cli_conventions import check_scheme, keys_of
+
+    from windtwin.cli import main
+    from windtwin.outputs.channels import CHANNELS_BY_NAME
+
+    assert main(["steady", "--wind", "8", "--structure", "modal", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    check_scheme(keys_of(row))
+    channels = row["openfast"]
+    assert {"OoPDefl1", "IPDefl1", "RootMyc1", "RootMxc1", "RotThrust", "TTDspFA", "TTDspSS", "TwrBsMyt",
+            "TwrBsMxt"} <= set(channels) <= set(CHANNELS_BY_NAME)
+    assert row["blade_tip_flap_m"] == pytest.approx(np.mean([channels[f"OoPDefl{b}"] for b in (1, 2, 3)]))
+    assert row["tower_top_fa_m"] == channels["TTDspFA"]
+    # the shaft force is the aerodynamic thrust plus the rotor weight along the shaft (kN)
+    assert 60.0 < channels["RotThrust"] - row["thrust_kn"] < 130.0

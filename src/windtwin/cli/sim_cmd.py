@@ -23,6 +23,9 @@ def register(sub) -> None:
     p.add_argument("--wind", type=float, help="mean wind speed (m/s)")
     p.add_argument("--curve", action="store_true", help="the whole power curve 3-25 m/s")
     p.add_argument("--elements", type=int, default=3)
+    p.add_argument("--structure", choices=("chain", "modal"), default="chain",
+                   help="structural model: the paper's flap chain (default) or the modal structure, whose "
+                        "OpenFAST channels (OoPDefl1, RootMyc1, TwrBsMyt, ...) the point then carries")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", default="out/power_curve", help="folder for the curve's table and plot")
     p.set_defaults(func=run_steady)
@@ -62,7 +65,10 @@ def run_steady(args) -> int:
     from windtwin.cosim.config import load_config
     from windtwin.cosim.twin import build_plant, trim_plant
 
-    plant = build_plant(load_config({"turbine": args.preset, "elements": args.elements}))
+    plant = build_plant(load_config({"turbine": args.preset, "elements": args.elements,
+                                     "structure": {"model": args.structure}}))
+    if args.curve and args.structure == "modal":
+        raise InputError("--structure", args.structure, "chain with --curve (the modal structure gives single points)")
     if args.curve:
         from windtwin.cosim.steady import power_curve, write_power_curve
 
@@ -81,13 +87,23 @@ def run_steady(args) -> int:
     _finite_positive("--wind", args.wind)
     from windtwin.cosim.steady import steady_row
 
-    row = steady_row(plant, args.wind, trim_plant(plant, args.wind))
+    op = trim_plant(plant, args.wind)
+    if args.structure == "modal":
+        from windtwin.cosim.steady import modal_steady_row
+
+        row = modal_steady_row(plant, args.wind, op)
+    else:
+        row = steady_row(plant, args.wind, op)
     if args.json:
         print(json.dumps(row, indent=2))
     else:
-        from windtwin.terminal import format_record
+        from windtwin.outputs.channels import channel
+        from windtwin.terminal import figure, format_record
 
+        channels = row.pop("openfast", {})
         print("\n".join(format_record(row)))
+        for name, value in channels.items():
+            print(f"{name:<10s}  {figure(value, 5)} {channel(name).bare_unit}")
     return 0
 
 

@@ -139,9 +139,10 @@ class ModalRotorUnit(Subsystem):
     def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
         return {port: y[rows].copy() for port, rows in self._rows.items()}
 
-    def outputs(self):
+    def outputs(self, ahead: float | None = None):
+        """Outputs at the step's end (the azimuth turned by h; `ahead` seconds if given)."""
         u = self.held
-        K = self._signals(u, self.model.h)
+        K = self._signals(u, self.model.h if ahead is None else ahead)
         return self._unpack(self.model.output(K, self._pack(u)))
 
     def do_step(self, t_ns, h_ns, u):

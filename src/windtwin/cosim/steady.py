@@ -2,7 +2,10 @@
 
 Each point is the trim of `windtwin.cosim.trim` plus the static structural response to its
 loads: blade tip flap deflection and tower-top displacement from the reduced linear models
-(A x + B u = 0, y = C x + D u), so the numbers are those the twin starts from.
+(A x + B u = 0, y = C x + D u), so the numbers are those the twin starts from. With the modal
+structure (`modal_steady_row`) the response is the modal units' trimmed state, blade 1 up,
+and the row carries OpenFAST's channels (`openfast`: name -> value in the channel's unit,
+windtwin.outputs.channels).
 """
 
 from __future__ import annotations
@@ -94,3 +97,37 @@ def write_power_curve(rows: list[dict], out_dir: str | Path, name: str) -> list[
     fig.savefig(plot, dpi=110)
     plt.close(fig)
     return [table, plot]
+
+
+# the modal structure's OpenFAST channels: channel -> (unit, output port, index)
+MODAL_CHANNELS = {
+    **{f"OoPDefl{b}": ("rotor", "OoPDefl", b - 1) for b in (1, 2, 3)},
+    **{f"IPDefl{b}": ("rotor", "IPDefl", b - 1) for b in (1, 2, 3)},
+    **{f"RootMyc{b}": ("rotor", "RootMyc", b - 1) for b in (1, 2, 3)},
+    **{f"RootMxc{b}": ("rotor", "RootMxc", b - 1) for b in (1, 2, 3)},
+    "RotThrust": ("rotor", "RotThrust", 0), "TTDspFA": ("tower", "TTDspFA", 0), "TTDspSS": ("tower", "TTDspSS", 0),
+    "TwrBsMyt": ("tower", "TwrBsMyt", 0), "TwrBsMxt": ("tower", "TwrBsMxt", 0),
+}
+
+
+def modal_steady_row(plant, wind_speed: float, op: OperatingPoint, step_s: float = 0.01) -> dict:
+    """The operating point with the modal structure's static response (blade 1 up): the
+    chain's keys (blade_tip_flap_m: the mean tip out-of-plane deflection, tower_top_fa_m)
+    and `openfast`, the OpenFAST channels in their units (aerodynamic thrust: thrust_kn)."""
+    from windtwin.cosim.modal_plan import modal_specs
+    from windtwin.cosim.modal_units import ModalRotorUnit, ModalTowerUnit
+    from windtwin.outputs.channels import channel
+
+    specs = modal_specs(plant, step_s, op)
+    outputs = {"rotor": ModalRotorUnit.from_spec(specs["rotor"]).outputs(ahead=0.0),
+               "tower": ModalTowerUnit.from_spec(specs["tower"]).outputs()}
+    n_blades = int(plant.turbine.n_blades)
+    row = op.as_dict()
+    row.update({
+        "blade_tip_flap_m": float(np.mean(outputs["rotor"]["OoPDefl"])),
+        "tower_top_fa_m": float(outputs["tower"]["TTDspFA"][0]),
+        "converged": bool(getattr(op.bem, "converged", True)),
+        "openfast": {name: float(outputs[node][port][index] * channel(name).sources[0].scale)
+                     for name, (node, port, index) in MODAL_CHANNELS.items() if index < n_blades},
+    })
+    return row
