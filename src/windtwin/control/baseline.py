@@ -26,6 +26,11 @@ logic this class follows call for call:
    pitch limits (anti-windup), the command clipped to [PC_MinPit, PC_MaxPit] and its rate to
    +-PC_MaxRat relative to the measured blade pitch (here: the previous command, an ideal
    actuator, unless the caller passes the measured pitch).
+   A tuned turbine may write the schedule about a pitch theta_s > 0 inside region 3
+   (`pitch_schedule_start`; windtwin.control.tuning says why): the same law in the pitch
+   measured from theta_s, x = theta - theta_s, i.e. theta = theta_s + GK (KP e + KI int e dt)
+   with GK = 1 / (1 + x / PC_KK), held at 1 below theta_s (the gains of theta_s hold there, as
+   ROSCO's gain table holds its first entry). theta_s = 0 is DISCON's law unchanged.
 4. Electrical power P_e = eta T omega_g, eta = 94.4 % (sec. 7.1 and ServoDyn GenEff).
 
 Timing (co-simulation): `step(t, h, omega_g)` is one controller call at time t; h is the time
@@ -69,6 +74,7 @@ class BaselineParams:
     max_pitch: float = 1.570796               # PC_MaxPit, rad (90 deg)
     max_pitch_rate: float = 0.1396263         # PC_MaxRat, rad/s (8 deg/s)
     generator_efficiency: float = 0.944       # ServoDyn GenEff
+    pitch_schedule_start: float = 0.0         # theta_s, rad: pitch_kp, pitch_ki hold at and below it
 
     @classmethod
     def nrel5mw(cls) -> BaselineParams:
@@ -119,6 +125,9 @@ class BaselineParams:
                              f"rated_generator_speed {self.rated_generator_speed:g} rad/s")
         if self.max_pitch <= self.min_pitch:
             raise InputError("max_pitch", self.max_pitch, f"> min_pitch {self.min_pitch:g} rad")
+        if not 0.0 <= self.pitch_schedule_start < self.max_pitch:
+            raise InputError("pitch_schedule_start", self.pitch_schedule_start,
+                             f"within [0, max_pitch {self.max_pitch:g}) rad")
         disc = self.slope25 * (self.slope25 - 4.0 * self.region2_gain * self.synchronous_speed)
         if disc < 0.0:
             raise InputError("region2_gain", self.region2_gain,
@@ -198,8 +207,15 @@ class BaselineController:
         return min(torque, p.max_torque)
 
     def gain_schedule(self, pitch: float) -> float:
-        """GK = 1 / (1 + theta / PC_KK)."""
-        return 1.0 / (1.0 + pitch / self.params.pitch_kk)
+        """GK = 1 / (1 + (theta - theta_s) / PC_KK), held at 1 below theta_s > 0; theta_s = 0 is
+        DISCON's schedule, which goes on below 0 as DISCON's does."""
+        start = self.params.pitch_schedule_start
+        theta = max(pitch, start) if start > 0.0 else pitch
+        return 1.0 / (1.0 + (theta - start) / self.params.pitch_kk)
+
+    def _pitch_above_start(self, pitch: float) -> float:
+        """x = theta - theta_s, the pitch the PI output and its integral carry."""
+        return pitch - self.params.pitch_schedule_start
 
     def electrical_power(self, generator_torque: float, generator_speed: float) -> float:
         """P_e = eta T_g omega_g (W)."""
@@ -222,7 +238,8 @@ class BaselineController:
         self.pitch = float(pitch)
         self.torque = float(torque)
         self.pitch_rate = 0.0
-        self.speed_error_integral = self.pitch / (self.gain_schedule(self.pitch) * p.pitch_ki)
+        self.speed_error_integral = (self._pitch_above_start(self.pitch)
+                                     / (self.gain_schedule(self.pitch) * p.pitch_ki))
         self.time = float(t)
         self.initialized = True
 
@@ -256,9 +273,11 @@ class BaselineController:
         gk = self.gain_schedule(self.pitch)
         error = w - p.reference_speed
         integral = self.speed_error_integral + error * h
-        lower, upper = p.min_pitch / (gk * p.pitch_ki), p.max_pitch / (gk * p.pitch_ki)
+        lower = self._pitch_above_start(p.min_pitch) / (gk * p.pitch_ki)
+        upper = self._pitch_above_start(p.max_pitch) / (gk * p.pitch_ki)
         self.speed_error_integral = min(max(integral, lower), upper)
-        command = gk * p.pitch_kp * error + gk * p.pitch_ki * self.speed_error_integral
+        command = (p.pitch_schedule_start
+                   + gk * p.pitch_kp * error + gk * p.pitch_ki * self.speed_error_integral)
         command = min(max(command, p.min_pitch), p.max_pitch)
         pitch_rate = max(-p.max_pitch_rate, min(p.max_pitch_rate, (command - blade_pitch) / h))
         new_pitch = min(max(blade_pitch + pitch_rate * h, p.min_pitch), p.max_pitch)

@@ -8,7 +8,8 @@ causality per element, lagrange_residual (0.0 when the bond graph and the indepe
 derivation, windtwin.models.lagrange, are the same equations), structurally_controllable and
 structurally_observable (windtwin.bondgraph's structural analysis).
 
-Parameters come from a preset (windtwin.models.presets) or a JSON/YAML file, then overrides;
+Parameters come from a preset (windtwin.models.presets: `paper`, or a turbine preset or turbine
+file reduced as the twin runs it) or a JSON/YAML file, then overrides;
 each is checked against the kind of element that uses it (masses, inertias, compliances,
 stiffnesses, moduli and ratios > 0, dampers >= 0). Error fields name the command-line option
 a value came from (`--set`, `--params`, `--elements`, `--blades`), the way users give them.
@@ -16,14 +17,15 @@ a value came from (`--set`, `--params`, `--elements`, `--blades`), the way users
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
+from windtwin.bounds import check
 from windtwin.errors import InputError
+from windtwin.yamlio import load_yaml
 
 _KIND_WORDS = {"I": "mass or inertia", "C": "compliance or stiffness", "TF": "ratio or modulus",
                "GY": "gyrator modulus", "R": "damping coefficient"}
@@ -42,31 +44,28 @@ def parameter_kinds(graph) -> dict:
     return kinds
 
 
+PARAMS_MAX_BYTES = 1024 * 1024  # a parameter file is a few dozen numbers
+
+
 def _number(field: str, text) -> float:
+    """A parameter's value: a number whose magnitude is within the `model_parameter` bound."""
     try:
         value = float(text)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(field, text, "a number (SI units)") from None
     if not math.isfinite(value):
         raise InputError(field, text, "a finite number")
+    check("model_parameter", abs(value), field)
     return value
 
 
 def read_params_file(path: str) -> dict:
-    """name -> value from a JSON or YAML mapping (a value may be {value: v, unit: ...})."""
+    """name -> value from a JSON or YAML mapping (a value may be {value: v, unit: ...}), read
+    within windtwin.yamlio's limits (JSON is YAML, so one bounded reader takes both)."""
     p = Path(path)
     if not p.is_file():
         raise InputError("--params", path, "an existing JSON or YAML file")
-    text = p.read_text()
-    try:
-        if p.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            import yaml
-
-            data = yaml.safe_load(text)
-    except Exception as exc:  # noqa: BLE001 - any parse error is the user's file
-        raise InputError("--params", path, f"valid JSON/YAML ({exc.__class__.__name__})") from None
+    data = load_yaml(p, "--params", max_bytes=PARAMS_MAX_BYTES)
     if not isinstance(data, dict):
         raise InputError("--params", path, "a mapping parameter name -> value")
     out = {}
@@ -140,11 +139,14 @@ def resolve_parameters(model: str, preset: str, n_elements: int, overrides: Mapp
 
 def modes(A: np.ndarray) -> tuple[list, list]:
     """Frequencies |lambda| / 2 pi (Hz) and damping ratios -Re(lambda) / |lambda| of the
-    poles: one entry per complex-conjugate pair and one per real pole, by frequency."""
+    poles: one entry per complex-conjugate pair and one per real pole, by frequency. A pole
+    within rounding of 0 (the free rotation of a drivetrain without bearing friction, B_r = 0,
+    as in the turbine presets) is 0 Hz with damping ratio 0, not +-1 from its rounding sign."""
     lam = np.linalg.eigvals(A)
     scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
     keep = [l for l in lam if l.imag >= -1e-9 * scale]  # drop the lower member of each pair
     keep = [complex(l.real, 0.0) if abs(l.imag) <= 1e-9 * scale else l for l in keep]
+    keep = [0j if abs(l) <= 1e-12 * scale else l for l in keep]
     keep.sort(key=lambda l: (abs(l), l.imag))
     freqs = [abs(l) / (2 * math.pi) for l in keep]
     zetas = [(-l.real / abs(l)) if abs(l) > 0 else 0.0 for l in keep]
@@ -185,6 +187,9 @@ def model_report(model: str, preset: str = "paper", n_elements: int = 3, n_blade
     params = resolve_parameters(model, preset, n_elements, overrides or {}, params_file, names, kinds)
     values = {k: v["value"] for k, v in params.items()}
     num = ss.numeric(values)
+    if not np.isfinite(num.A).all():
+        raise InputError("parameters", values, "values whose state matrix is finite "
+                         "(a ratio of two of them overflows float64)")
     freqs, zetas = modes(num.A)
     comparison = lagrange_compare.check(model, n_elements=n_elements, n_blades=n_blades)
     structural = graph.structural()
