@@ -149,3 +149,15 @@ def test_steady_json_of_the_modal_structure_carries_openfast_channels(capsys):
     assert row["tower_top_fa_m"] == channels["TTDspFA"]
     # the shaft force is the aerodynamic thrust plus the rotor weight along the shaft (kN)
     assert 60.0 < channels["RotThrust"] - row["thrust_kn"] < 130.0
+
+
+def test_docs_topic_table_of_the_modal_twin_is_the_wiring_s(plan):
+    import re
+
+    from windtwin.cosim.wiring import MODAL_WIRING, topic_table_markdown
+
+    text = (Path(__file__).parents[1] / "docs" / "structure.md").read_text()
+    block = re.search(r"<!-- modal-wiring-table[^\n]*-->\n(.*?)\n<!-- /modal-wiring-table -->", text, re.S)
+    assert block, "docs/structure.md lost its <!-- modal-wiring-table --> markers"
+    twin = plan.twin()
+    assert block.group(1) == topic_table_markdown(MODAL_WIRING, twin.units)
