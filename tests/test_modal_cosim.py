@@ -161,3 +161,29 @@ def test_docs_topic_table_of_the_modal_twin_is_the_wiring_s(plan):
     assert block, "docs/structure.md lost its <!-- modal-wiring-table --> markers"
     twin = plan.twin()
     assert block.group(1) == topic_table_markdown(MODAL_WIRING, twin.units)
+
+
+def test_tower_unit_free_decay_has_elastodyn_s_still_air_damping(plan):
+    """The tower unit alone (rigid rotor-nacelle on top), released from a fore-aft offset with
+    its load held: logarithmic decrement 0.35-0.55 % of critical (OpenFAST's still-air decays,
+    SOURCE.md), at the isolated mode's frequency (the integration keeps it)."""
+    from windtwin.cosim.modal_units import ModalTowerUnit
+
+    tower = ModalTowerUnit.from_spec(plan.specs["tower"])
+    q = tower.model.states.index("q_K_fa_1")
+    start = tower.model.x.copy()
+    tower.model.x[q] += 0.2
+    h_ns = plan.step_ns
+    history = []
+    for k in range(6000):
+        tower.do_step(k * h_ns, h_ns, tower.held)
+        history.append(tower.model.x[q] - start[q])
+    y = np.array(history)
+    peaks = [k for k in range(1, len(y) - 1) if y[k] > y[k - 1] and y[k] >= y[k + 1] and y[k] > 0]
+    periods = np.diff(peaks) * h_ns * 1e-9
+    frequency = 1.0 / np.mean(periods)
+    decrement = math.log(y[peaks[0]] / y[peaks[-1]]) / (len(peaks) - 1)
+    zeta = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
+    assert 0.0035 <= zeta <= 0.0055, zeta
+    expected = plan.specs["tower"]["parameters"]["frequency_tower_fa_1_hz"]
+    assert abs(frequency / expected - 1) < 0.01, (frequency, expected)
