@@ -21,10 +21,14 @@ import pytest
 from windtwin.turbine import load
 from windtwin.turbine.modes import modal_structure
 
-# Jonkman et al. 2009 Table 9-1, FAST: the modes the issue names (label of windtwin's
-# modal_analysis.parked_modes -> Hz)
+# Jonkman et al. 2009 Table 9-1, FAST (label of windtwin's modal_analysis.parked_modes -> Hz):
+# the modes the issue names, then the table's other blade and tower modes. Left out: the 1st
+# drivetrain torsion (0.6205 Hz), which the modal turbine puts at 0.647 Hz (+4 %; the
+# finite-element model gives 0.620 Hz), and the 2nd side-to-side mode (not a degree of freedom).
 TABLE_9_1 = {"tower_fa_1": 0.3240, "tower_ss_1": 0.3120, "blade_flap_1_collective": 0.6993,
-             "blade_edge_1_pitch": 1.0793, "blade_flap_2_pitch": 1.9223}
+             "blade_edge_1_pitch": 1.0793, "blade_flap_2_pitch": 1.9223,
+             "blade_flap_1_yaw": 0.6664, "blade_flap_1_pitch": 0.6675, "blade_edge_1_yaw": 1.0898,
+             "blade_flap_2_yaw": 1.9337, "blade_flap_2_collective": 2.0205, "tower_fa_2": 2.9003}
 LOAD_POINTS = [10.0, 30.0, 55.0]  # three load points: the frequencies do not depend on them
 
 
