@@ -341,6 +341,8 @@ class RotorUnit(_LinearSubsystem):
         self.output_ports = (
             Port("element_position", "signal", "m", ne, "flap deflection relative to the root"),
             Port("element_velocity", "flow", "m/s", ne, "absolute out-of-plane velocity"),
+            # issue 10's contract: the flap chain has no in-plane motion
+            Port("element_velocity_ip", "flow", "m/s", ne, "in-plane structural velocity (0: flap only)"),
             Port("element_load", "signal", "N", ne, "aerodynamic force held"),
             Port("root_force", "signal", "N", nb, "root force on the hub"),
             Port("hub_force", "effort", "N", 1, "sum of the root forces, on the tower top"),
@@ -353,6 +355,7 @@ class RotorUnit(_LinearSubsystem):
                      if np.any(rows[2 * n, cols] != 0.0))
         self.feedthrough = {
             "element_velocity": ("element_force", "hub_velocity") if velocity else (),
+            "element_velocity_ip": (),
             "element_position": ("element_force", "hub_velocity") if position else (),
             "element_load": ("element_force",), "root_force": root, "hub_force": root,
             "hub_velocity": ("hub_velocity",),
@@ -389,6 +392,7 @@ class RotorUnit(_LinearSubsystem):
         root = y[:, 2 * n].copy()
         return {
             "element_velocity": y[:, :n].ravel().copy(),
+            "element_velocity_ip": np.zeros(nb * n),
             "element_position": y[:, n:2 * n].ravel().copy(),
             "element_load": u[:, 1:].ravel().copy(),
             "root_force": root,
