@@ -18,9 +18,22 @@ import math
 
 import numpy as np
 
+from windtwin.errors import InputError
 from windtwin.linear.modulated import modulated_form, substeps_for
 
 TOWER_MODES = ("fa_1", "fa_2", "ss_1")
+# The rotor's collective edge modes and the drivetrain's spin inertia form a 3.8 Hz mode across
+# the rotor-drivetrain bond (NREL 5-MW). The Jacobi coupling's one-step delay takes damping from
+# it: measured at 8 m/s, its torque oscillation doubles every 5 s at 100 Hz and decays at
+# 200 Hz (docs/structure.md). So the modal structure couples at 200 Hz or faster.
+MIN_RATE_HZ = 200.0
+
+
+def check_rate(rate_hz: float) -> None:
+    if rate_hz < MIN_RATE_HZ:
+        raise InputError("rate_hz", rate_hz, f"at least {MIN_RATE_HZ:g} Hz with structure.model: modal (the rotor's "
+                         "edge modes and the drivetrain are coupled across a bond; slower coupling makes their "
+                         "3.8 Hz mode grow)")
 
 
 def modal_parts(plant):

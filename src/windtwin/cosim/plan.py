@@ -223,6 +223,10 @@ def make_plan(config=None) -> Plan:
     from windtwin.cosim.config import load_config
 
     config = load_config(config)  # a RunConfig comes back as it is
+    if config.structure.model == "modal":
+        from windtwin.cosim.modal_plan import check_rate
+
+        check_rate(config.rate_hz)
     step_ns = config.step_ns
     h = step_ns * 1e-9
     plant = build_plant(config)
