@@ -83,7 +83,7 @@ class ModalRotorUnit(Subsystem):
         self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
         for name, value in (held or {}).items():
             self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
-        self.feedthrough = _feedthrough(self.model, self._rows, {k: v for k, v in self._cols.items()})
+        self.feedthrough = _feedthrough(self.model, self._rows, self._cols)
 
     # -- names ---------------------------------------------------------------------------------
     def _output_rows(self) -> dict[str, list[int]]:
@@ -195,7 +195,7 @@ class ModalTowerUnit(Subsystem):
         for name, value in (held or {}).items():
             self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
         self.K = self.model.matrix(0.0, 0.0, 0.0)  # no signals: one matrix
-        ft = _feedthrough(self.model, {k: v for k, v in self._rows.items()}, {"tower_force": self._cols})
+        ft = _feedthrough(self.model, self._rows, {"tower_force": self._cols})
         self.feedthrough = dict(ft, tower_displacement=(), tower_force=("tower_force",),
                                 TwrBsMyt=ft["TwrBsMyt"] + ("base_moment_y",),
                                 TwrBsMxt=ft["TwrBsMxt"] + ("base_moment_x",))

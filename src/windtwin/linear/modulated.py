@@ -58,7 +58,6 @@ def modulated_form(eq, signal_map: dict, values: dict | None = None) -> dict:
     gens = (cp, s_p, ct, st, base["Omega"])
     trig = {sp.cos(base["psi"]): cp, sp.sin(base["psi"]): s_p, sp.cos(base["pitch"]): ct,
             sp.sin(base["pitch"]): st}
-    position = {v: k for k, v in enumerate(z)}
     terms: dict[tuple, np.ndarray] = {}
     n_cols = len(z) + 1
     for r, row in enumerate(rows):
