@@ -102,9 +102,9 @@ class ModalRotorUnit(Subsystem):
 
     def _input_cols(self) -> dict[str, list[int]]:
         names = self.model.inputs
-        nb, n = self.n_blades, self.n_elements
-        return {"element_force": [names.index(f"blade{b}.Foop{i}") for b in range(1, nb + 1) for i in range(1, n + 1)],
-                "element_force_ip": [names.index(f"blade{b}.Fip{i}") for b in range(1, nb + 1) for i in range(1, n + 1)],
+        elements = [(b, i) for b in range(1, self.n_blades + 1) for i in range(1, self.n_elements + 1)]
+        return {"element_force": [names.index(f"blade{b}.Foop{i}") for b, i in elements],
+                "element_force_ip": [names.index(f"blade{b}.Fip{i}") for b, i in elements],
                 "tower_velocity": [names.index(f"v_{j}") for j in self.tower_modes],
                 "rotor_speed": [names.index("w_spin")]}
 

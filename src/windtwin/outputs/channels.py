@@ -125,7 +125,8 @@ CHANNELS: tuple[Channel, ...] = (
             "windtwin: quasi-steady BEM"),
     Channel("TTDspFA", "(m)", "Tower-top fore-aft deflection", Source(TOWER, "tower_top_fa", "position"), M_TOWER,
             "windtwin: the tower's first fore-aft mode at the top",
-            modal=Source(TOWER, "TTDspFA", "position"), modal_note="windtwin: the fore-aft Ritz modes 1 and 2 at the top"),
+            modal=Source(TOWER, "TTDspFA", "position"),
+            modal_note="windtwin: the fore-aft Ritz modes 1 and 2 at the top"),
     Channel("YawBrFxp", "(kN)", "Tower-top fore-aft shear force", Source(TOWER, "tower_top_fa", "effort", KILO),
             M_TOWER, "windtwin: the force held on the tower top: the sum of the blade root forces of the step before"),
     *(Channel(f"OoPDefl{b}", "(m)", f"Blade {b} out-of-plane tip deflection",
@@ -134,9 +135,11 @@ CHANNELS: tuple[Channel, ...] = (
     *(Channel(f"IPDefl{b}", "(m)", f"Blade {b} in-plane tip deflection", None, M_BLADE, "",
               modal=Source(ROTOR, f"blade{b}_tip", "velocity"), modal_note=_MODAL_TIP_NOTE) for b in (1, 2, 3)),
     *(Channel(f"RootMyc{b}", "(kN-m)", f"Blade {b} out-of-plane root bending moment", None, M_BLADE, "",
-              modal=Source(ROTOR, f"blade{b}_root_moment", "effort", KILO), modal_note=_MODAL_ROOT_NOTE) for b in (1, 2, 3)),
+              modal=Source(ROTOR, f"blade{b}_root_moment", "effort", KILO), modal_note=_MODAL_ROOT_NOTE)
+      for b in (1, 2, 3)),
     *(Channel(f"RootMxc{b}", "(kN-m)", f"Blade {b} in-plane root bending moment", None, M_BLADE, "",
-              modal=Source(ROTOR, f"blade{b}_root_moment", "position", KILO), modal_note=_MODAL_ROOT_NOTE) for b in (1, 2, 3)),
+              modal=Source(ROTOR, f"blade{b}_root_moment", "position", KILO), modal_note=_MODAL_ROOT_NOTE)
+      for b in (1, 2, 3)),
     Channel("TTDspSS", "(m)", "Tower-top side-to-side deflection", None, M_TOWER, "",
             modal=Source(TOWER, "TTDspSS", "position"), modal_note="windtwin: the side-to-side Ritz mode at the top"),
     Channel("TwrBsMyt", "(kN-m)", "Tower-base fore-aft (pitch) moment", None, M_TOWER, "",
