@@ -244,7 +244,7 @@ class AeroUnit(Subsystem):
         )
         self.output_ports = (
             Port("element_force", "effort", "N", ne, "aerodynamic out-of-plane force on each blade element"),
-            Port("element_force_ip", "signal", "N", ne,
+            Port("element_force_ip", "effort", "N", ne,
                  "aerodynamic in-plane force on each blade element, in the direction of rotation"),
             Port("rotor_torque", "effort", "N m", 1, "aerodynamic torque on the LSS"),
             Port("thrust", "signal", "N", 1, "rotor thrust"),
@@ -405,6 +405,8 @@ class RotorUnit(_LinearSubsystem):
         self.output_ports = (
             Port("element_position", "signal", "m", ne, "flap deflection relative to the root"),
             Port("element_velocity", "flow", "m/s", ne, "absolute out-of-plane velocity"),
+            # issue 10's contract: the flap chain has no in-plane motion
+            Port("element_velocity_ip", "flow", "m/s", ne, "in-plane structural velocity (0: flap only)"),
             Port("element_load", "signal", "N", ne, "aerodynamic force held"),
             Port("root_force", "signal", "N", nb, "root force on the hub"),
             Port("hub_force", "effort", "N", 1, "sum of the root forces, on the tower top"),
@@ -417,6 +419,7 @@ class RotorUnit(_LinearSubsystem):
                      if np.any(rows[2 * n, cols] != 0.0))
         self.feedthrough = {
             "element_velocity": ("element_force", "hub_velocity") if velocity else (),
+            "element_velocity_ip": (),
             "element_position": ("element_force", "hub_velocity") if position else (),
             "element_load": ("element_force",), "root_force": root, "hub_force": root,
             "hub_velocity": ("hub_velocity",),
@@ -453,6 +456,7 @@ class RotorUnit(_LinearSubsystem):
         root = y[:, 2 * n].copy()
         return {
             "element_velocity": y[:, :n].ravel().copy(),
+            "element_velocity_ip": np.zeros(nb * n),
             "element_position": y[:, n:2 * n].ravel().copy(),
             "element_load": u[:, 1:].ravel().copy(),
             "root_force": root,

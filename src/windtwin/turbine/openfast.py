@@ -9,10 +9,14 @@ DISCON.IN (`VS_RtPwr`, `VS_RefSpd`, `VS_MinOMSpd`) or a DTU Basic Controller fil
 (`constant 1`, `2`, `3`: rated power kW, minimum and rated rotor speed rad/s; Hansen and
 Henriksen 2013, "Basic DTU Wind Energy controller", DTU Wind Energy E-0028). Quantities are
 converted to SI and radians; ElastoDyn's adjustment factors (AdjBlMs, AdjFlSt, AdjEdSt,
-AdjTwMa, AdjFASt) are applied, as ElastoDyn applies them (ElastoDyn input-file
+AdjTwMa, AdjFASt, AdjSSSt) are applied, as ElastoDyn applies them (ElastoDyn input-file
 documentation; Jonkman and Buhl 2005, FAST User's Guide, NREL/EL-500-38230). Tables are
 located by their column names, not positions; labels in any spelling OpenFAST accepts
-(`windtwin.turbine.fastfile`).
+(`windtwin.turbine.fastfile`). For the assumed-modes structure the per-mode damping ratios,
+the mode-shape polynomial coefficients, the side-to-side stiffness, the nacelle CM (NacCMxn,
+NacCMyn, NacCMzn) and the apex height above the tower top (Twr2Shft + OverHang sin(ShftTilt))
+are read too; the modal stiffness tuners (FlStTunr, FAStTunr, SSStTunr) are not (1 in the
+NREL 5-MW deck).
 
 What the twin models, and so what is imported: an onshore turbine, or a fixed-bottom one
 whose tower is clamped at ElastoDyn's TowerBsHt (the substructure of SubDyn or ExtPtfm below
@@ -98,6 +102,18 @@ def check_fixed(fst: FastFile, ed: FastFile) -> None:
                          f"free in {', '.join(free)} is a floating platform; {ONLY}", where=fst.where(index))
 
 
+# ElastoDyn labels of the per-mode damping ratios (percent) and mode-shape coefficients.
+BLADE_DAMPING = {"flap_1": "BldFlDmp(1)", "flap_2": "BldFlDmp(2)", "edge_1": "BldEdDmp(1)"}
+BLADE_SHAPES = {"flap_1": "BldFl1Sh", "flap_2": "BldFl2Sh", "edge_1": "BldEdgSh"}
+TOWER_DAMPING = {"fa_1": "TwrFADmp(1)", "fa_2": "TwrFADmp(2)", "ss_1": "TwrSSDmp(1)", "ss_2": "TwrSSDmp(2)"}
+TOWER_SHAPES = {"fa_1": "TwFAM1Sh", "fa_2": "TwFAM2Sh", "ss_1": "TwSSM1Sh", "ss_2": "TwSSM2Sh"}
+
+
+def _shape(fast: FastFile, label: str) -> list[float]:
+    """ElastoDyn's mode-shape coefficients label(2) .. label(6) (of x^2 .. x^6)."""
+    return [fast.float(f"{label}({power})", start=0) for power in range(2, 7)]
+
+
 def read_discon(path: Path) -> dict[str, float]:
     """Numeric scalars of a ROSCO DISCON.IN file (`value ! Label - description`)."""
     values: dict[str, float] = {}
@@ -175,6 +191,8 @@ def _blade_structure(ed: FastFile, blade_length: float) -> tuple[BladeStructure,
         flap_stiffness=_need(columns, "FlpStff", blade_file) * blade_file.float("AdjFlSt", start=0),
         edge_stiffness=_need(columns, "EdgStff", blade_file) * blade_file.float("AdjEdSt", start=0),
         damping_ratio=blade_file.float("BldFlDmp(1)", start=0) / 100.0,
+        mode_damping={name: blade_file.float(label, start=0) / 100.0 for name, label in BLADE_DAMPING.items()},
+        mode_shapes={name: _shape(blade_file, label) for name, label in BLADE_SHAPES.items()},
     )
     return structure, blade_file
 
@@ -189,6 +207,9 @@ def _tower(ed: FastFile, aero: FastFile, tower_base: float, tower_top: float) ->
         fa_stiffness=_need(columns, "TwFAStif", tower_file) * tower_file.float("AdjFASt", start=0),
         damping_ratio=tower_file.float("TwrFADmp(1)", start=0) / 100.0,
         diameter=_tower_diameter(aero, height + tower_base),
+        ss_stiffness=_need(columns, "TwSSStif", tower_file) * tower_file.float("AdjSSSt", start=0),
+        mode_damping={name: tower_file.float(label, start=0) / 100.0 for name, label in TOWER_DAMPING.items()},
+        mode_shapes={name: _shape(tower_file, label) for name, label in TOWER_SHAPES.items()},
     )
     return tower, tower_file
 
@@ -338,6 +359,8 @@ def import_openfast(fst_path: str | Path, *, name: str | None = None, cut_in: fl
         hub_mass=ed.float("HubMass", start=0),
         nacelle_mass=ed.float("NacMass", start=0),
         yaw_bearing_mass=ed.float("YawBrMass", start=0),
+        nacelle_cm=(ed.float("NacCMxn", start=0), ed.float("NacCMyn", start=0), ed.float("NacCMzn", start=0)),
+        apex_height=ed.float("Twr2Shft", start=0) + overhang * math.sin(tilt),
         blade_aero=blade_aero,
         blade_structure=blade,
         tower=tower,

@@ -7,7 +7,7 @@ elastic_properties: inertia_matrix mass, stiffness_matrix K44 and K55, the bendi
 stiffnesses; flapwise is taken as the smaller of the two over the outer 70 % of the span,
 because the IEA-15 file's K44 is the larger although the schema text calls it flapwise),
 components.hub (diameter, cone_angle, elastic_properties mass and inertia[0] about the
-shaft), components.drivetrain (outer_shape uptilt and overhang, gearbox gear_ratio and
+shaft), components.drivetrain (outer_shape uptilt, overhang and distance_tt_hub, gearbox gear_ratio and
 efficiency, generator elastic_properties inertia[0] about the shaft, elastic_properties
 mass, spring_constant and damping_coefficient of the shaft), components.yaw mass,
 components.tower (reference_axis z, elastic_properties inertia_matrix mass and K44 EI),
@@ -286,6 +286,8 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
     overhang = -_number(dtc, "outer_shape.overhang", where, prefix=dp)  # ElastoDyn sign: upwind negative
     nacelle_mass = _number(dt_ep, "mass", where, prefix=dp + "elastic_properties.")
     yaw_mass = _number(comp, "yaw.elastic_properties.mass", where, 0.0, "components.")
+    # tower top to hub centre, vertical
+    apex_height = _number(dtc, "outer_shape.distance_tt_hub", where, 0.0, dp)
 
     control = _mapping(data, "control", where, default={})
     rpm = 2 * math.pi / 60
@@ -335,6 +337,7 @@ def import_windio(path: str | Path, *, name: str | None = None, rated_wind: floa
         hub_mass=_number(hub, "elastic_properties.mass", where, prefix="components.hub."),
         nacelle_mass=nacelle_mass,
         yaw_bearing_mass=yaw_mass,
+        apex_height=apex_height,
         blade_aero=BladeAero(r=hub_radius + c_grid * blade_length, chord=chord, twist=twist,
                              airfoil=station_af),
         blade_structure=blade_structure,

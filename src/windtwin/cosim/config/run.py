@@ -18,7 +18,7 @@ from windtwin import bounds
 from windtwin.cosim.config.fields import (NS_PER_S, Section, Source, bounded, frozen, namespace, plain, rate,
                                           section, setting, step_ns_from_rate)
 from windtwin.cosim.config.sections import (AeroSection, ControllerSection, InitialSection, OutputsSection,
-                                            WindSection, turbine_name)
+                                            StructureSection, WindSection, turbine_name)
 from windtwin.errors import InputError
 from windtwin.yamlio import load_yaml
 
@@ -57,6 +57,7 @@ class RunConfig(Section):
     aero: AeroSection = setting(AeroSection(), section(AeroSection))
     initial: InitialSection = setting(InitialSection(), section(InitialSection))
     outputs: OutputsSection = setting(OutputsSection(), section(OutputsSection))
+    structure: StructureSection = setting(StructureSection(), section(StructureSection))
     turbines: tuple[RunConfig, ...] = ()
     extensions: Mapping[str, Any] = dataclasses.field(default_factory=lambda: frozen({}))
 
