@@ -161,7 +161,10 @@ def signal_row(sig: signal.Signals, target: str, when: str, folder: Path) -> Row
                    "node had exited before the signal", None, _bag_state(bag))
     if sig == signal.SIGSTOP:
         _wait_report(proc, t0, 6.0)
-        os.kill(pid, signal.SIGCONT)
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:  # the bring-up has ended the stopped node meanwhile
+            pass
     left = _finish(proc, nodes)
     line, took = _report(proc, t0)
     notes = [_last(proc, "simulated "), f"exit status line: {_last(proc, 'exit status') or 'none'}"]
