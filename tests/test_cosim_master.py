@@ -11,7 +11,10 @@ from windtwin.errors import SimulationError
 
 @pytest.fixture(scope="module")
 def steady_twin_result():
-    twin = build_twin(load_config({"duration_s": 2.0, "wind": {"type": "steady", "speed": 8.0}}))
+    # the rotor-effective inflow: the trim is its equilibrium (per blade, the tower's potential
+    # flow makes the loads periodic)
+    twin = build_twin(load_config({"duration_s": 2.0, "wind": {"type": "steady", "speed": 8.0},
+                                   "aero": {"inflow": "rotor_effective"}}))
     return twin, Master(twin).run(twin.n_steps)
 
 

@@ -55,7 +55,7 @@ def fake_twin(namespace: str, seconds: float) -> None:
         "controller": {"pitch": np.array([PITCH]), "pitch_rate": np.array([0.0]),
                        "measured_generator_speed": np.array([GENERATOR_SPEED]),
                        "generator_torque": np.array([40e3]), "electrical_power": np.array([POWER])},
-        "aero": {"element_force": np.ones((3, 3)), "rotor_torque": np.array([3.9e6]),
+        "aero": {"element_force": np.ones((3, 3)), "element_force_ip": np.zeros((3, 3)), "rotor_torque": np.array([3.9e6]),
                  "thrust": np.array([7.0e5])},
         "rotor": {"element_position": element_position, "element_velocity": np.zeros((3, 3)),
                   "element_load": np.ones((3, 3)), "hub_velocity": np.array([0.0]),

@@ -32,7 +32,7 @@ def outputs() -> dict:
         "controller": {"pitch": np.array([PITCH]), "pitch_rate": np.array([0.0]),
                        "measured_generator_speed": np.array([GENERATOR_SPEED]),
                        "generator_torque": np.array([TORQUE]), "electrical_power": np.array([POWER])},
-        "aero": {"element_force": np.ones((3, 3)), "rotor_torque": np.array([3.9e6]), "thrust": np.array([THRUST])},
+        "aero": {"element_force": np.ones((3, 3)), "element_force_ip": np.zeros((3, 3)), "rotor_torque": np.array([3.9e6]), "thrust": np.array([THRUST])},
         "rotor": {"element_position": FLAP, "element_velocity": np.zeros((3, 3)),
                   "element_load": np.ones((3, 3)), "hub_velocity": np.array([0.0]),
                   "root_force": np.array([1e3, 2e3, 3e3])},
