@@ -118,8 +118,9 @@ class Graph:
 
 def test_hold_offsets_follow_the_waits_of_the_wiring():
     assert control.pacer_role(TWIN_WIRING) == "wind"
+    # the controller reads the wind directly (a DISCON library's record 27, issue 10): one step from the pacer
     assert control.hold_offsets(TWIN_WIRING, "wind") == {"wind": 0, "aero": 1, "rotor": 2, "drivetrain": 2,
-                                                          "tower": 3, "controller": 3}
+                                                          "tower": 3, "controller": 1}
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
