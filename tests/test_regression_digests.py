@@ -37,11 +37,10 @@ MAIN_LAYOUT = replace(TWIN_WIRING, topics=tuple(
     replace(t, entries=tuple(e for e in t.entries if e.names != ELEMENTS_IP)) for t in TWIN_WIRING.topics))
 QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}   # main's aero model (module docstring)
 # issue 10: the DISCON adapter passes the hub wind speed (record 27, 0 on main) and the azimuth
-# (record 60) to ROSCO, which changes the discon case's bytes by design (the lead regenerates it)
-CHANGED = {"discon_8ms_3s": "ROSCO now gets the hub wind speed (record 27) and the azimuth (record 60)"}
-CASES = [pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=CHANGED[name])) if name in CHANGED
-         else name for name in ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s",
-                                "paper_fixed_2s", "discon_8ms_3s", "elements5_step_3s"]]
+# (record 60) to ROSCO, which changed the discon case's bytes by design: its digest was made
+# again after that change (its entry says so under "regenerated")
+CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s", "discon_8ms_3s",
+         "elements5_step_3s"]
 
 
 def _merge(base: dict, overrides: dict) -> None:

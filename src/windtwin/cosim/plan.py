@@ -267,7 +267,8 @@ def make_plan(config=None) -> Plan:
     turbine = plant.turbine
     nb, ne = turbine.n_blades, plant.n_elements
 
-    wind = units.WindUnit(config.wind.to_dict(), turbine.hub_height, 2.0 * turbine.tip_radius, config.duration_s)
+    wind = units.WindUnit(config.wind.to_dict(), turbine.hub_height, 2.0 * turbine.tip_radius,
+                          _wind_record_s(config))
     rotor = units.RotorUnit.from_blade(plant.blade_ss, nb, ne, h, plant.reduced.blade)
     drive = units.DrivetrainUnit.from_bond_graph(plant.drivetrain_ss, h, plant.reduced.drivetrain)
     tower = units.TowerUnit.from_bond_graph(plant.tower_ss, h, plant.reduced.tower)
@@ -327,11 +328,22 @@ def _source_digest() -> str:
     return h.hexdigest()
 
 
+def _wind_record_s(config) -> float:
+    """The length the wind unit is planned for: the one thing the run's duration changes in a
+    plan (a turbulence record without its own `duration` covers max(600 s, the run))."""
+    wind = config.wind.to_dict()
+    if wind.get("type") in ("ntm", "etm") and "duration" not in wind:
+        return max(600.0, float(config.duration_s))
+    return 600.0
+
+
 def _cache_key(config: dict) -> str:
-    """What a plan depends on: the configuration without its namespace and outputs, the bytes
-    of the files it names, and the code."""
+    """What a plan depends on: the configuration without its namespace, outputs and duration
+    (a longer run needs no other plan, unless its turbulence record must be longer), the
+    bytes of the files it names, and the code."""
     data = config.to_dict()
-    keyed = {k: v for k, v in data.items() if k not in ("namespace", "outputs")}
+    keyed = {k: v for k, v in data.items() if k not in ("namespace", "outputs", "duration_s")}
+    keyed["wind_record_s"] = _wind_record_s(config)
     h = hashlib.sha256(json.dumps(_jsonable(keyed, {}), sort_keys=True).encode())
     turbine = Path(str(config.turbine))
     if turbine.is_file():
@@ -361,6 +373,7 @@ def cached_plan(config: dict | None = None) -> Plan:
         if plan is not None:
             plan.config = config
             plan.namespace = config.namespace
+            plan.n_steps = config.n_steps  # the run's length is not part of the key
             return plan
     plan = make_plan(config)
     try:
