@@ -109,3 +109,23 @@ def test_plan_round_trips_through_its_file(tmp_path):
     assert again.digest() == plan.digest()
     a, b = plan.twin(nodes=["rotor"]).units["rotor"], again.twin(nodes=["rotor"]).units["rotor"]
     assert np.array_equal(a.unit.Phi, b.unit.Phi) and np.array_equal(a.state(), b.state())
+
+
+def test_a_cached_plan_serves_runs_of_another_length(tmp_path, monkeypatch):
+    """The run's duration is not part of the plan cache key (a 60 s run after a 20 s one plans
+    nothing again); the plan served carries the new run's steps, and it is the plan that
+    make_plan gives for that run. A turbulence record without its own length does depend on
+    it (max(600 s, the run)), so a run longer than 600 s plans again."""
+    from windtwin.cosim.plan import make_plan
+
+    monkeypatch.setenv("WINDTWIN_CACHE", str(tmp_path))
+    first = cached_plan({"duration_s": 1.0})
+    files = sorted((tmp_path / "plans").glob("*.npz"))
+    second = cached_plan({"duration_s": 2.5})
+    assert sorted((tmp_path / "plans").glob("*.npz")) == files and len(files) == 1
+    assert (first.n_steps, second.n_steps) == (100, 250)
+    assert second.to_bytes() == make_plan({"duration_s": 2.5}).to_bytes()
+    cached_plan({"duration_s": 700.0, "wind": {"type": "ntm", "speed": 10.0}})
+    cached_plan({"duration_s": 30.0, "wind": {"type": "ntm", "speed": 10.0}})
+    cached_plan({"duration_s": 60.0, "wind": {"type": "ntm", "speed": 10.0}})
+    assert len(list((tmp_path / "plans").glob("*.npz"))) == 3  # 600 s record for 30 and 60 s, 700 s

@@ -143,8 +143,8 @@ def _jsonable(obj, arrays: dict[str, np.ndarray]):
         key = f"a{len(arrays)}"
         arrays[key] = np.ascontiguousarray(obj)
         return {"__array__": key}
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v, arrays) for k, v in obj.items()}
+    if isinstance(obj, dict):  # in key order, so that the arrays' names do not depend on insertion order
+        return {str(k): _jsonable(obj[k], arrays) for k in sorted(obj, key=str)}
     if isinstance(obj, (list, tuple)):
         return [_jsonable(v, arrays) for v in obj]
     if isinstance(obj, (np.floating,)):
