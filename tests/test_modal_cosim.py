@@ -204,3 +204,16 @@ def test_rotor_drivetrain_torque_oscillation_does_not_grow(run):
     early = torque[(run.t >= 5) & (run.t < 15)].std()
     late = torque[run.t >= 50].std()
     assert late < early
+
+
+def test_modal_wiring_keeps_every_chain_row_off_the_structure():
+    """MODAL_WIRING is TWIN_WIRING with the structure's rows written anew: whatever else the
+    chain's table connects (wind, controller, aero inputs) the modal twin connects too."""
+    from windtwin.cosim.wiring import MODAL_WIRING, TWIN_WIRING
+
+    structure = {"rotor", "tower"}
+    for c in TWIN_WIRING.connections:
+        if not ({c.source[0], c.target[0]} & structure) and c.source != ("aero", "rotor_torque"):
+            assert c in MODAL_WIRING.connections, c
+    modal_aero = MODAL_WIRING.topic_of("aero").entries
+    assert all(group in modal_aero for group in TWIN_WIRING.topic_of("aero").entries)

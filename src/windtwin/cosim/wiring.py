@@ -365,6 +365,12 @@ ELEMENTS_IP = "blade{b}_elem{i}_ip"
 MODAL_UNITS = "windtwin.cosim.modal_units"
 _KEPT_NODES = ("wind", "controller", "aero", "drivetrain")
 
+def _replaced_by_modal(a: tuple[str, str], b: tuple[str, str]) -> bool:
+    """A row of TWIN_WIRING that MODAL_WIRING writes anew: one touching the rotor or the tower,
+    or the aero torque's path to the drivetrain (the modal rotor carries the shaft torque)."""
+    return bool({a[0], b[0]} & {"rotor", "tower"}) or ("aero", "rotor_torque") in (a, b)
+
+
 MODAL_WIRING = replace(
     TWIN_WIRING,
     nodes=tuple(n for n in TWIN_WIRING.nodes if n.name in _KEPT_NODES[:3]) + (
@@ -376,12 +382,8 @@ MODAL_WIRING = replace(
     topics=(
         TWIN_WIRING.topic_of("wind"),
         TWIN_WIRING.topic_of("controller"),
-        Topic("aero/loads", JOINT_STATE, "aero", entries=(
-            Entries(ELEMENTS, effort="element_force"),
-            Entries(ELEMENTS_IP, effort="element_force_ip"),
-            Entries("rotor_torque", effort="rotor_torque"),
-            Entries("thrust", effort="thrust"),
-        )),
+        replace(TWIN_WIRING.topic_of("aero"), entries=TWIN_WIRING.topic_of("aero").entries[:1] + (
+            Entries(ELEMENTS_IP, effort="element_force_ip"),) + TWIN_WIRING.topic_of("aero").entries[1:]),
         Topic("rotor/state", JOINT_STATE, "rotor", entries=(
             Entries(ELEMENTS, velocity="element_velocity"),
             Entries(ELEMENTS_IP, velocity="element_velocity_ip"),
@@ -404,11 +406,10 @@ MODAL_WIRING = replace(
             Entries("TwrBsMxt", effort="TwrBsMxt"),
         )),
     ),
-    connections=(
-        Connection(("drivetrain", "generator_speed"), ("controller", "generator_speed")),
-        Connection(("wind", "wind_speed"), ("aero", "wind_speed")),
-        Connection(("drivetrain", "rotor_speed"), ("aero", "rotor_speed")),
-        Connection(("controller", "pitch"), ("aero", "pitch")),
+    # the chain's rows that touch neither the structure nor the aero torque's old path, then the
+    # modal structure's own: a new input of wind, controller or aero in TWIN_WIRING reaches
+    # MODAL_WIRING unchanged
+    connections=tuple(c for c in TWIN_WIRING.connections if not _replaced_by_modal(c.source, c.target)) + (
         Connection(("rotor", "element_velocity"), ("aero", "element_velocity")),
         Connection(("aero", "element_force"), ("rotor", "element_force")),
         Connection(("aero", "element_force_ip"), ("rotor", "element_force_ip")),
@@ -417,17 +418,15 @@ MODAL_WIRING = replace(
         Connection(("drivetrain", "rotor_angle"), ("rotor", "rotor_angle")),
         Connection(("controller", "pitch"), ("rotor", "pitch")),
         Connection(("rotor", "hub_torque"), ("drivetrain", "aero_torque")),
-        Connection(("controller", "generator_torque"), ("drivetrain", "generator_torque")),
         Connection(("rotor", "tower_force"), ("tower", "tower_force")),
         Connection(("rotor", "base_moment_y"), ("tower", "base_moment_y")),
         Connection(("rotor", "base_moment_x"), ("tower", "base_moment_x")),
     ),
-    bonds=(
+    bonds=tuple(b for b in TWIN_WIRING.bonds if not _replaced_by_modal(b.effort, b.flow)) + (
         Bond("aero-rotor", ("aero", "element_force"), ("rotor", "element_velocity")),
         Bond("aero-rotor-ip", ("aero", "element_force_ip"), ("rotor", "element_velocity_ip")),
         Bond("rotor-drivetrain", ("rotor", "hub_torque"), ("drivetrain", "rotor_speed")),
         Bond("rotor-tower", ("rotor", "tower_force"), ("tower", "tower_velocity")),
-        Bond("controller-drivetrain", ("controller", "generator_torque"), ("drivetrain", "generator_speed")),
     ),
 )
 
