@@ -163,7 +163,11 @@ def test_a_signal_to_a_node_ends_the_run_quietly(tmp_path, sig):
     finally:
         out = finish_up(proc, nodes)
     assert proc.returncode in (4, 130), out
-    assert "fault: node /wt1/rotor exited with status 130" in out
+    # one fault line for the turbine, naming the rotor: its own exit, or a neighbour missing its
+    # input when that is seen first; the other reports follow in the summary
+    faults = [line for line in out.splitlines() if line.startswith("fault:")]
+    assert len(faults) == 1 and "/wt1/rotor" in faults[0], out
+    assert "node /wt1/rotor exited with status 130" in out
     assert "Traceback" not in out and "FATAL" not in out
     assert took < 8.0
     assert not [p for p in nodes if alive(p)]

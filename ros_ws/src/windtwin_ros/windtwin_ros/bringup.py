@@ -506,12 +506,14 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                         faults.report(f"node {name} stopped with status {node.exit_code} "
                                       f"at t = {t_sim:.3f} s: {node.problem}", _namespace(name))
             for status in supervisor.statuses.values():
-                if status["level"] >= 2:
+                # a node stopped by a signal from outside says so at once (WARN), before its process
+                # ends and before its neighbours miss its input: the first report names the cause
+                if status["level"] >= 2 or status["message"].startswith("stopped by"):
                     faults.report(f"{status['name']}: {status['message']}", _namespace(status["name"]))
             if recorder is not None and recorder.failure:
                 faults.report(f"recording stopped: {recorder.failure}", code=EXIT_RECORDING)
             for ns in faults.due():
-                _isolate(ns, children, local_nodes)
+                faults.stopped |= _isolate(ns, children, local_nodes)
             for ns in faults.overdue(STOP_GRACE_S):  # a node process that does not end on SIGTERM
                 _isolate(ns, children, local_nodes, signal.SIGKILL)
             if len(codes) == len(children) + len(local_nodes) or faults.over():
@@ -521,7 +523,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         _stop_children(children)
         _drain(executor, supervisor, recorder)
         if summary.exit_code == 0:
-            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.isolated)
+            summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.stopped)
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
@@ -552,13 +554,13 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     return summary
 
 
-def _exit_code(children: dict, local_nodes: list, statuses: dict, isolated: set[str] = frozenset()) -> int:
+def _exit_code(children: dict, local_nodes: list, statuses: dict, stopped: set[str] = frozenset()) -> int:
     """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
     before refused 2 (configurations differ) before rejected input 3 before stalled 4 before a
     node stopped by a signal 130. The nodes
     the bring-up stopped itself to isolate a faulty turbine do not count (its fault does)."""
     def own_stop(name, code):
-        return _namespace(name) in isolated and code in (130, -signal.SIGTERM)
+        return name in stopped and code in (130, -signal.SIGTERM)
 
     codes = [p.returncode for name, p in children.items() if not own_stop(name, p.returncode)]
     codes += [n.exit_code for n in local_nodes
@@ -610,6 +612,7 @@ class _Faults:
         self.isolated: set[str] = set()  # turbines whose remaining nodes were stopped
         self.isolated_at: dict[str, float] = {}
         self.killed: set[str] = set()
+        self.stopped: set[str] = set()  # nodes the bring-up itself stopped to isolate their turbine
         self.run_fault_at: float | None = None
 
     def report(self, line: str, ns: str | None = None, code: int | None = None, quiet: bool = False) -> None:
@@ -651,18 +654,22 @@ class _Faults:
         return len(self.isolated) == len(self.namespaces)
 
 
-def _isolate(ns: str, children: dict, local_nodes: list, sig: int = signal.SIGTERM) -> None:
-    """Stop the nodes of turbine `ns` still running (`sig` to its node processes)."""
+def _isolate(ns: str, children: dict, local_nodes: list, sig: int = signal.SIGTERM) -> set[str]:
+    """Stop the nodes of turbine `ns` still running (`sig` to its node processes); their names."""
+    stopped = set()
     for name, proc in children.items():
         if _namespace(name) == ns and proc.poll() is None:
+            stopped.add(name)
             with contextlib.suppress(ProcessLookupError):
                 proc.send_signal(sig)
                 proc.send_signal(signal.SIGCONT)
     if sig == signal.SIGKILL:
-        return
+        return stopped
     for node in local_nodes:
-        if node.get_namespace() == ns:
+        if node.get_namespace() == ns and not node.future.done():
+            stopped.add(node.get_fully_qualified_name())
             node.stop(f"turbine {ns} stopped after a fault")
+    return stopped
 
 
 def _how(returncode: int) -> str:

@@ -52,6 +52,12 @@ TOOL_PARTICIPANTS = 16
 # (OMG DDSI-RTPS 2.5, 9.6.1.1): indices above 119 would fall into the next domain's ports
 MAX_PEERS_RANGE = 120
 SHM_PARTICIPANTS = 32
+# Seconds between a participant's announcements (Fast DDS default 3): a participant already
+# running answers a newcomer only at its next announcement (seen here: a /clock publisher found
+# after 0.01-3.0 s, LOCALHOST alike), and the bring-up looks at the domain for 1.5 s before its
+# nodes start (bringup.DISCOVERY_WAIT_S). 1 s keeps that look complete; it costs each
+# participant one datagram per peer index a second.
+ANNOUNCE_S = 1
 
 
 def peers_range(participants: int) -> int:
@@ -92,6 +98,9 @@ def loopback_profile_text(peers: int, shared_memory: bool = True) -> str:
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
       <builtin>
+        <discovery_config>
+          <leaseAnnouncement><sec>{ANNOUNCE_S}</sec></leaseAnnouncement>
+        </discovery_config>
         <metatrafficUnicastLocatorList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </metatrafficUnicastLocatorList>
