@@ -8,6 +8,8 @@ wall time per step for:
 
 - the guard as it is (writer count kept from matched events) and as it was before (asking rcl
   for the writer count at every message: `admit_asking_rcl` below re-creates that check),
+- the bring-up's supervisor looking at its children and statuses every 10 ms (now) and after
+  every callback (before: `SUPERVISE_PERIOD_S` 0),
 - rclpy's EventsExecutor and its SingleThreadedExecutor,
 - the twin topics' QoS depth 1000 (the default) and 10 (`qos_depth`).
 
@@ -80,6 +82,7 @@ def main() -> None:
     args = parser.parse_args()
     factory = TOY if args.twin == "toy" else ""
 
+    from windtwin_ros import bringup
     from windtwin_ros import node as node_module
     from windtwin_ros.guard import ProducerGuard
 
@@ -92,6 +95,8 @@ def main() -> None:
         row("guard count from matched events (now), EventsExecutor", one_run(args.duration, factory, args.domain_id))
         with patched(ProducerGuard, "admit", admit_asking_rcl):
             row("guard asking rcl at every message (before)", one_run(args.duration, factory, args.domain_id))
+        with patched(bringup, "SUPERVISE_PERIOD_S", 0.0):
+            row("supervisor looks after every callback (before)", one_run(args.duration, factory, args.domain_id))
         with patched(node_module, "make_executor", single_executor):
             row("SingleThreadedExecutor", one_run(args.duration, factory, args.domain_id))
         with patched(node_module, "NODE_DEFAULTS", dict(node_module.NODE_DEFAULTS, qos_depth=10)):

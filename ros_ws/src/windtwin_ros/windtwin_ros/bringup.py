@@ -342,6 +342,10 @@ EXIT_REFUSED, EXIT_RECORDING = 2, 6
 # start: on loopback Fast DDS shows the participants already there after 0.3-1.4 s (measured
 # here, the longer under load); node processes take that long to start anyway.
 DISCOVERY_WAIT_S = 1.5
+# How often the supervisor looks at its children, statuses and faults between callbacks. Looking
+# after every callback cost a step of the toy twin in one process about a third of its time
+# (cProfile, benchmarks/bench_ros_step.py); a fault is reported at most this much later.
+SUPERVISE_PERIOD_S = 0.01
 
 
 def run(config=None, *, layout: str = "processes", namespace: str | None = None, duration: float | None = None,
@@ -468,7 +472,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         roles = tuple(wiring.node_names)
 
         codes: dict[str, int] = {}
-        last_look = 0.0
+        last_look = last_check = 0.0
         while True:
             phases.watch(supervisor, expected_nodes)
             if "running" not in phases.times:
@@ -491,6 +495,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 faults.report(f"stopped by {stopping[0]}", code=130)
                 break
             executor.spin_once(timeout_sec=0.02)
+            now = time.perf_counter()
+            if now - last_check < SUPERVISE_PERIOD_S:
+                continue  # spin_once runs one callback: in one process that is many per step
+            last_check = now
             t_sim = supervisor.steps_stamp / 1e9
             if progress is not None and "running" in phases.times:
                 progress.update(supervisor.steps_stamp // step_ns)
