@@ -677,10 +677,27 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
         print(f"{default_name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
+        exit_after(DESTROY_LIMIT_S, code)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+# rclpy's Node.destroy_node at times busy-waits forever for its node handle after the run is over
+# (destroy_when_not_in_use; seen here in farms of 6-8 turbines, the node's work done and flushed),
+# and a bring-up waits for its children to end: the process ends this long after the run anyway.
+DESTROY_LIMIT_S = 5.0
+
+
+def exit_after(seconds: float, code: int) -> None:
+    """End the process with `code` in `seconds` unless it has ended by then (a daemon timer)."""
+    import os
+    import threading
+
+    timer = threading.Timer(seconds, lambda: (sys.stdout.flush(), sys.stderr.flush(), os._exit(code)))
+    timer.daemon = True
+    timer.start()
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ def worst(codes: list[int]) -> int:
 
 
 def main() -> int:
-    from windtwin_ros.node import EXIT_INTERRUPTED, die_with_parent
+    from windtwin_ros.node import DESTROY_LIMIT_S, EXIT_INTERRUPTED, die_with_parent, exit_after
 
     die_with_parent()
     stop = STOP_SIGNALS
@@ -74,6 +74,7 @@ def main() -> int:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         code = EXIT_INTERRUPTED
     finally:
+        exit_after(DESTROY_LIMIT_S, code)
         for node in nodes:
             if executor is not None:
                 executor.remove_node(node)
