@@ -17,8 +17,12 @@ Exit status: 0 done, 2 refused, 3 an input rejected (NaN, out of range), 4 a nod
 stalled, 5 tampered with (a foreign publisher on a twin topic, `windtwin_ros.guard`), 6
 recording failed (disk full, file-size limit), 130 stopped by SIGINT or SIGTERM.
 
+In a farm a turbine's first fault is one line; its remaining nodes are stopped and the other
+turbines run on to the end (`_Faults`); the exit status is that fault's.
+
 Discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the
-environment says otherwise) and `domain_id` isolates runs from each other.
+environment says otherwise; the LOCALHOST profile of `windtwin_ros.dds` is sized to the run's
+processes) and `domain_id` isolates runs from each other.
 """
 
 from __future__ import annotations

@@ -19,7 +19,9 @@ commands (`windtwin_ros.control`); a node's runtime settings (`windtwin.cosim.ru
 ROS parameters applied at its next step. It stops after
 the last stamp, when an input is not finite (diagnostics ERROR naming topic and entry, exit
 status 3), or when an input has not come for `timeout_s` wall seconds (diagnostics STALE
-naming the topic and the node that should publish it, exit status 4).
+naming the topic and the node that should publish it, exit status 4). Its start barrier also
+waits for the plan digests of its turbine's other nodes and refuses to start when they differ
+(`windtwin_ros.consensus`, exit status 2).
 """
 
 from __future__ import annotations
