@@ -19,7 +19,9 @@ commands (`windtwin_ros.control`); a node's runtime settings (`windtwin.cosim.ru
 ROS parameters applied at its next step. It stops after
 the last stamp, when an input is not finite (diagnostics ERROR naming topic and entry, exit
 status 3), or when an input has not come for `timeout_s` wall seconds (diagnostics STALE
-naming the topic and the node that should publish it, exit status 4).
+naming the topic and the node that should publish it, exit status 4). Its start barrier also
+waits for the plan digests of its turbine's other nodes and refuses to start when they differ
+(`windtwin_ros.consensus`, exit status 2).
 """
 
 from __future__ import annotations
@@ -677,10 +679,27 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
         print(f"{default_name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
+        exit_after(DESTROY_LIMIT_S, code)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+# rclpy's Node.destroy_node at times busy-waits forever for its node handle after the run is over
+# (destroy_when_not_in_use; seen here in farms of 6-8 turbines, the node's work done and flushed),
+# and a bring-up waits for its children to end: the process ends this long after the run anyway.
+DESTROY_LIMIT_S = 5.0
+
+
+def exit_after(seconds: float, code: int) -> None:
+    """End the process with `code` in `seconds` unless it has ended by then (a daemon timer)."""
+    import os
+    import threading
+
+    timer = threading.Timer(seconds, lambda: (sys.stdout.flush(), sys.stderr.flush(), os._exit(code)))
+    timer.daemon = True
+    timer.start()
 
 
 if __name__ == "__main__":
