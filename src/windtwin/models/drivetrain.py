@@ -31,15 +31,11 @@ def _shaft(bg: BondGraph, name: str, stiffness: str, damping: str, left, right):
     return torque
 
 
-def drivetrain_graph() -> BondGraph:
-    """Bond graph of the paper's drivetrain (see module docstring)."""
-    bg = BondGraph("drivetrain")
-    rotor = bg.add(One("rotor"))
-    t_a = bg.add(Se("T_a"))
-    bg.connect(t_a, rotor)
-    bg.expose(t_a, "T_a")
-    bg.connect(rotor, bg.add(I("J_ls")))
-    bg.connect(rotor, bg.add(R("B_r")))
+def gear_train(bg: BondGraph, rotor):
+    """From the rotor's 1-junction on: the low-speed shaft, J_G1, the gear n_g, J_G2 with R_g,
+    the high-speed shaft and the generator's 1-junction with J_g and B_g. Returns the two
+    shafts' torque junctions and the generator junction (the paper's and the modal turbine's
+    drivetrain share it)."""
     g1 = bg.add(One("G1"))
     ls = _shaft(bg, "ls", "K_ls", "B_ls", rotor, g1)
     bg.connect(g1, bg.add(I("J_G1")))
@@ -53,6 +49,19 @@ def drivetrain_graph() -> BondGraph:
     hs = _shaft(bg, "hs", "K_hs", "B_hs", g2, gen)
     bg.connect(gen, bg.add(I("J_g")))
     bg.connect(gen, bg.add(R("B_g")))
+    return ls, hs, gen
+
+
+def drivetrain_graph() -> BondGraph:
+    """Bond graph of the paper's drivetrain (see module docstring)."""
+    bg = BondGraph("drivetrain")
+    rotor = bg.add(One("rotor"))
+    t_a = bg.add(Se("T_a"))
+    bg.connect(t_a, rotor)
+    bg.expose(t_a, "T_a")
+    bg.connect(rotor, bg.add(I("J_ls")))
+    bg.connect(rotor, bg.add(R("B_r")))
+    ls, hs, gen = gear_train(bg, rotor)
     t_em = bg.add(Se("T_em"))
     bg.connect(gen, t_em)
     bg.expose(t_em, "T_em")

@@ -45,7 +45,7 @@ import sympy as sp
 
 from windtwin.bondgraph import MTF, BondGraph, C, I, MSe, One, R, Se, Sf, TF, Zero
 from windtwin.errors import InputError
-from windtwin.models.drivetrain import _shaft
+from windtwin.models.drivetrain import gear_train
 from windtwin.models.modal_blade import (BLADE_MODES, blade_gravity, check_points, mode_direction,
                                          modal_blade_graph, root_loads, tip_deflections)
 
@@ -176,19 +176,7 @@ def _drivetrain(bg: BondGraph, rotor, generator: str) -> None:
         bg.connect(rotor, bg.add(R("B_ls")))
         bg.output("omega_r", bg.flow(rotor))
         return
-    g1 = bg.add(One("G1"))
-    ls = _shaft(bg, "ls", "K_ls", "B_ls", rotor, g1)
-    bg.connect(g1, bg.add(I("J_G1")))
-    gear = bg.add(TF("n_g"))
-    g2 = bg.add(One("G2"))
-    bg.connect(g1, gear.port(0))
-    bg.connect(gear.port(1), g2)
-    bg.connect(g2, bg.add(I("J_G2")))
-    bg.connect(g2, bg.add(R("R_g")))
-    gen = bg.add(One("gen"))
-    hs = _shaft(bg, "hs", "K_hs", "B_hs", g2, gen)
-    bg.connect(gen, bg.add(I("J_g")))
-    bg.connect(gen, bg.add(R("B_g")))
+    ls, hs, gen = gear_train(bg, rotor)
     bg.connect(gen, bg.add(Se("T_em")))
     bg.output("omega_r", bg.flow(rotor))
     bg.output("omega_g", bg.flow(gen))
