@@ -58,20 +58,32 @@ def test_a_payload_with_another_layout_is_decoded_by_name_after_a_matching_one(t
     assert layout.matches(payloads[wind_topic])
 
 
+def _valid_inputs(unit) -> dict:
+    """A value of the right size for every input of the unit (the controller also reads the
+    hub wind and the azimuth since issue 10)."""
+    return {p.name: np.ones(p.size) for p in unit.input_ports}
+
+
 @pytest.mark.parametrize("bad, message", [
     ({"generator_speed": np.array([np.nan])}, "not finite"),
     ({"generator_speed": np.array([1.0, 2.0])}, "expected 1 entries"),
-    ({}, "input missing"),
+    ({"generator_speed": None}, "input missing"),
     ({"generator_speed": [float("inf")]}, "not finite"),
 ])
 def test_check_inputs_names_the_port(twin, bad, message):
     unit = twin.units["controller"]
+    inputs = _valid_inputs(unit)
+    for name, value in bad.items():
+        if value is None:
+            del inputs[name]
+        else:
+            inputs[name] = value
     with pytest.raises(SimulationError, match=message) as info:
-        unit.check_inputs(5, bad)
-    assert info.value.subsystem == "controller"
+        unit.check_inputs(5, inputs)
+    assert info.value.subsystem == "controller" and "generator_speed" in str(info.value)
 
 
 def test_check_inputs_accepts_lists_and_arrays_of_the_right_size(twin):
     unit = twin.units["controller"]
-    unit.check_inputs(0, {"generator_speed": np.array([100.0])})
-    unit.check_inputs(0, {"generator_speed": [100.0]})
+    unit.check_inputs(0, dict(_valid_inputs(unit), generator_speed=np.array([100.0])))
+    unit.check_inputs(0, dict(_valid_inputs(unit), generator_speed=[100.0]))
