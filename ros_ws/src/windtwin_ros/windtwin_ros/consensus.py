@@ -10,11 +10,12 @@ DDS signals "data available" only when a reader goes from nothing unread to some
 rclpy's EventsExecutor misses that signal for what arrives before the node is added to it, so a
 latched digest taken in that moment would stay unread, and nothing after it signalled (seen
 here: a farm in one process never completed its barrier). Its start barrier waits for the
-digests of all nodes of its turbine. Once a node sees two digests it waits `LINGER_S`
-more (still repeating its own, so that every other node sees the difference too, even where the
-odd node would refuse first), then refuses with the line every node gives alike: the odd node(s)
-(those outside the most common digest; a tie goes to the smaller digest) and both digests; it
-exits with status 2.
+digests of all nodes of its turbine. When they differ, a node waits until every node's digest
+has come (or its start-up timeout has passed), so that the verdict does not depend on the order
+they came in, then `LINGER_S` more (still repeating its own, so that every other node sees the
+difference too, even where the odd node would refuse first), then refuses with the line every
+node gives alike: the odd node(s) (those outside the most common digest; a tie goes to the
+smaller digest) and both digests; it exits with status 2.
 
 The topic is not a twin coupling topic: it is not recorded and the bags stay as they were.
 """

@@ -214,13 +214,7 @@ class LockstepNode(Node):
         return missing
 
     def _check_barrier(self) -> None:
-        refusal = self.consensus.disagreement() if self.consensus is not None else ""
-        if refusal:
-            from windtwin_ros.consensus import LINGER_S
-
-            self._refused_at = self._refused_at or time.perf_counter()
-            if time.perf_counter() - self._refused_at > LINGER_S:
-                self._fail(ERROR, EXIT_REFUSED, refusal)
+        if self.consensus is not None and self._disagreeing():
             return
         missing = self.graph_missing()
         if missing:
@@ -241,6 +235,25 @@ class LockstepNode(Node):
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
+
+    def _disagreeing(self) -> bool:
+        """True while the turbine's configuration digests differ. The refusal waits for every
+        node's digest (or the start-up timeout), so that every node names the same odd one out
+        whatever order the digests came in, then LINGER_S more while this node keeps repeating
+        its own digest for the others; then the node exits with the refusal line."""
+        from windtwin_ros.consensus import LINGER_S
+
+        refusal = self.consensus.disagreement()
+        if not refusal:
+            return False
+        now = time.perf_counter()
+        timed_out = 0 < self.startup_timeout_s < now - self.created
+        if self.consensus.missing() and not timed_out:
+            return True
+        self._refused_at = self._refused_at or now
+        if now - self._refused_at > LINGER_S:
+            self._fail(ERROR, EXIT_REFUSED, refusal)
+        return True
 
     # -- stepping ---------------------------------------------------------------------------
     def _on_payload(self, topic: str, payload: bytes) -> None:
