@@ -169,3 +169,21 @@ def finish_up(proc, nodes):
     return out
 
 
+def read_ws_frame(sock) -> tuple[int, bytes]:
+    """One WebSocket frame from the server (RFC 6455 section 5.2; server frames are unmasked)."""
+    def exactly(n):
+        data = b""
+        while len(data) < n:
+            chunk = sock.recv(n - len(data))
+            if not chunk:
+                raise ConnectionError("server closed the connection")
+            data += chunk
+        return data
+
+    first, second = exactly(2)
+    length = second & 0x7F
+    if length == 126:
+        length = int.from_bytes(exactly(2), "big")
+    elif length == 127:
+        length = int.from_bytes(exactly(8), "big")
+    return first & 0x0F, exactly(length)

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from ros_helpers import read_ws_frame
+
 pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
@@ -242,26 +244,6 @@ def test_topics_lists_twin_topics_with_rates(twin):
     assert rows["/clock"]["types"] == ["rosgraph_msgs/msg/Clock"]
 
 
-def _read_frame(sock) -> tuple[int, bytes]:
-    """One WebSocket frame from the server (RFC 6455 section 5.2; server frames are unmasked)."""
-    def exactly(n):
-        data = b""
-        while len(data) < n:
-            chunk = sock.recv(n - len(data))
-            if not chunk:
-                raise ConnectionError("server closed the connection")
-            data += chunk
-        return data
-
-    first, second = exactly(2)
-    length = second & 0x7F
-    if length == 126:
-        length = int.from_bytes(exactly(2), "big")
-    elif length == 127:
-        length = int.from_bytes(exactly(8), "big")
-    return first & 0x0F, exactly(length)
-
-
 def _send_text(sock, text: str) -> None:
     """A masked client text frame (RFC 6455 section 5.3: clients mask every frame)."""
     data = text.encode()
@@ -301,7 +283,7 @@ def test_foxglove_bridge_advertises_twin_topics_as_ros2msg_cdr_and_forwards_payl
         channels, server_info = {}, None
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and len(channels) < len(bridged):
-            opcode, data = _read_frame(sock)
+            opcode, data = read_ws_frame(sock)
             if opcode != 1:
                 continue
             message = json.loads(data)
@@ -317,7 +299,7 @@ def test_foxglove_bridge_advertises_twin_topics_as_ros2msg_cdr_and_forwards_payl
             {"id": i, "channelId": channels[topic]["id"]} for i, topic in ids.items()]}))
         payloads = {}
         while time.monotonic() < deadline + 10 and len(payloads) < len(ids):
-            opcode, data = _read_frame(sock)
+            opcode, data = read_ws_frame(sock)
             if opcode == 2 and data[0] == 0x01 and int.from_bytes(data[1:5], "little") in ids:
                 payloads[ids[int.from_bytes(data[1:5], "little")]] = data[13:]
         sock.close()

@@ -13,6 +13,8 @@ import time
 
 import pytest
 
+from ros_helpers import read_ws_frame
+
 from windtwin.errors import InputError
 from windtwin_ros.origin_proxy import OriginPolicy, OriginProxy, checked_origin, request_origin
 
@@ -34,26 +36,6 @@ def handshake(port: int, origin: str | None) -> tuple[bytes, socket.socket]:
             break
         head += chunk
     return head, sock
-
-
-def read_frame(sock) -> tuple[int, bytes]:
-    """One unmasked server frame (RFC 6455 section 5.2)."""
-    def exactly(n):
-        data = b""
-        while len(data) < n:
-            chunk = sock.recv(n - len(data))
-            if not chunk:
-                raise ConnectionError("closed")
-            data += chunk
-        return data
-
-    first, second = exactly(2)
-    length = second & 0x7F
-    if length == 126:
-        length = int.from_bytes(exactly(2), "big")
-    elif length == 127:
-        length = int.from_bytes(exactly(8), "big")
-    return first & 0x0F, exactly(length)
 
 
 @pytest.fixture
@@ -90,7 +72,7 @@ def test_no_origin_upgrades_and_data_flows(served):
     ops, channels = [], {}
     deadline = time.monotonic() + 10
     while "advertise" not in ops and time.monotonic() < deadline:
-        opcode, data = read_frame(sock)
+        opcode, data = read_ws_frame(sock)
         if opcode == 1:
             message = json.loads(data)
             ops.append(message["op"])

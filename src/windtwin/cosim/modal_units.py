@@ -40,7 +40,32 @@ def _feedthrough(model: ModulatedLinear, outputs: dict, inputs: dict) -> dict:
             for out, rows in outputs.items()}
 
 
-class ModalRotorUnit(Subsystem):
+class _ModalUnit(Subsystem):
+    """What the two modal units share: a `ModulatedLinear` model (`self.model`), the inputs
+    held over a step (`self.held`: port -> array), the parameters and the spec's round trip."""
+
+    @classmethod
+    def from_spec(cls, spec: dict):
+        return cls(**spec)
+
+    def parameters(self):
+        return dict(self.params)
+
+    def state(self):
+        return self.model.x.copy()
+
+    def _start_held(self, held: dict | None) -> None:
+        """Zeros on every input port, then the values `held` gives (port -> array)."""
+        self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
+        for name, value in (held or {}).items():
+            self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+
+    def _hold(self, u) -> None:
+        """Hold the inputs u (port -> array) over the coming step."""
+        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+
+
+class ModalRotorUnit(_ModalUnit):
     """The rotor of modal blades (module docstring).
 
     spec: model (a ModulatedLinear spec of modal_rotor_graph at the turbine's numbers),
@@ -80,9 +105,7 @@ class ModalRotorUnit(Subsystem):
         )
         self._rows = self._output_rows()
         self._cols = self._input_cols()
-        self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
-        for name, value in (held or {}).items():
-            self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+        self._start_held(held)
         self.feedthrough = _feedthrough(self.model, self._rows, self._cols)
 
     # -- names ---------------------------------------------------------------------------------
@@ -121,20 +144,10 @@ class ModalRotorUnit(Subsystem):
         return self.model.matrix(psi, float(u["pitch"][0]), omega)
 
     # -- Subsystem -------------------------------------------------------------------------------
-    @classmethod
-    def from_spec(cls, spec: dict) -> "ModalRotorUnit":
-        return cls(**spec)
-
     def spec(self) -> dict:
         return {"model": self.model.spec(), "n_blades": self.n_blades, "n_elements": self.n_elements,
                 "tower_modes": list(self.tower_modes), "held": {k: v.copy() for k, v in self.held.items()},
                 "parameters": dict(self.params)}
-
-    def parameters(self):
-        return dict(self.params)
-
-    def state(self):
-        return self.model.x.copy()
 
     def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
         return {port: y[rows].copy() for port, rows in self._rows.items()}
@@ -147,16 +160,16 @@ class ModalRotorUnit(Subsystem):
 
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self._hold(u)
         self.model.step(self._signals(self.held, 0.5 * h_ns * NS), self._pack(self.held))
 
     def trim(self, u) -> None:
         """The blades' equilibrium under these inputs with the signals frozen at their values."""
-        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self._hold(u)
         self.model.equilibrium(self._signals(self.held, 0.0), self._pack(self.held))
 
 
-class ModalTowerUnit(Subsystem):
+class ModalTowerUnit(_ModalUnit):
     """The modal tower (module docstring).
 
     spec: model (a ModulatedLinear spec of modal_tower_graph, no signals), tower_modes, held.
@@ -191,28 +204,16 @@ class ModalTowerUnit(Subsystem):
                       "TwrBsMyt": [out.index("TwrBsMyt")], "TwrBsMxt": [out.index("TwrBsMxt")]}
         self._cols = [names.index(f"Q_{j}") for j in self.tower_modes]
         self._q = [self.model.states.index(f"q_K_{j}") for j in self.tower_modes]
-        self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
-        for name, value in (held or {}).items():
-            self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+        self._start_held(held)
         self.K = self.model.matrix(0.0, 0.0, 0.0)  # no signals: one matrix
         ft = _feedthrough(self.model, self._rows, {"tower_force": self._cols})
         self.feedthrough = dict(ft, tower_displacement=(), tower_force=("tower_force",),
                                 TwrBsMyt=ft["TwrBsMyt"] + ("base_moment_y",),
                                 TwrBsMxt=ft["TwrBsMxt"] + ("base_moment_x",))
 
-    @classmethod
-    def from_spec(cls, spec: dict) -> "ModalTowerUnit":
-        return cls(**spec)
-
     def spec(self) -> dict:
         return {"model": self.model.spec(), "tower_modes": list(self.tower_modes),
                 "held": {k: v.copy() for k, v in self.held.items()}, "parameters": dict(self.params)}
-
-    def parameters(self):
-        return dict(self.params)
-
-    def state(self):
-        return self.model.x.copy()
 
     def _pack(self, u) -> np.ndarray:
         vector = np.zeros(self.model.m)
@@ -230,9 +231,9 @@ class ModalTowerUnit(Subsystem):
 
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self._hold(u)
         self.model.step(self.K, self._pack(self.held))
 
     def trim(self, u) -> None:
-        self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self._hold(u)
         self.model.equilibrium(self.K, self._pack(self.held))

@@ -23,18 +23,15 @@ from functools import lru_cache
 import numpy as np
 
 from windtwin.errors import InputError
+from windtwin.linear.statespace import NumericStateSpace
 from windtwin.models.modal_turbine import modal_turbine_graph
 
 
 @dataclass
-class LinearModel:
-    states: list
-    inputs: list
-    outputs: list
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
+class LinearModel(NumericStateSpace):
+    """A numeric state space with the constant terms of the affine model: x' = A x + B u + f0,
+    y = C x + D u + g0."""
+
     f0: np.ndarray
     g0: np.ndarray
 
