@@ -27,7 +27,7 @@ pytestmark = pytest.mark.slow
 
 OPENFAST = Path(__file__).parent / "data" / "openfast_nrel5mw" / "steady_8_baseline_vs.tsv"
 MODAL_8MS = {"structure": {"model": "modal"}, "wind": {"type": "steady", "speed": 8.0},
-             "controller": {"type": "static"}, "duration_s": 60.0, "rate_hz": 200.0}
+             "controller": {"type": "static"}, "duration_s": 60.0, "rate_hz": 100.0}
 
 
 def openfast_columns() -> dict[str, np.ndarray]:
@@ -189,21 +189,35 @@ def test_tower_unit_free_decay_has_elastodyn_s_still_air_damping(plan):
     assert abs(frequency / expected - 1) < 0.01, (frequency, expected)
 
 
-def test_modal_structure_refuses_a_coupling_rate_below_200_hz():
+def test_modal_structure_refuses_a_coupling_rate_below_100_hz():
     from windtwin.errors import InputError
 
     with pytest.raises(InputError) as info:
-        make_plan(load_config(dict(MODAL_8MS, rate_hz=100.0)))
+        make_plan(load_config(dict(MODAL_8MS, rate_hz=50.0)))
     assert info.value.field == "rate_hz" and "modal" in info.value.expected
 
 
 def test_rotor_drivetrain_torque_oscillation_does_not_grow(run):
     """The 3.8 Hz mode of the edge modes and the drivetrain across the rotor-drivetrain bond
-    decays at the modal structure's coupling rate (it grows at 100 Hz)."""
+    decays at 100 Hz with the rotor's inputs extrapolated (it grew with them held)."""
     torque = run.outputs["rotor"]["hub_torque"][:, 0]
     early = torque[(run.t >= 5) & (run.t < 15)].std()
     late = torque[run.t >= 50].std()
     assert late < early
+
+
+def test_holding_the_rotor_s_inputs_at_100_hz_lets_the_edge_drivetrain_mode_grow(plan, monkeypatch):
+    """The same run with the rotor's inputs held over the step (no extrapolation): the 3.8 Hz
+    oscillation of the shaft torque grows, which is why the rotor extrapolates."""
+    from windtwin.linear.modulated import ModulatedLinear
+
+    step = ModulatedLinear.step
+    monkeypatch.setattr(ModulatedLinear, "step", lambda self, K, u, du=None: step(self, K, u))
+    run = Master(plan.twin()).run(4000)
+    torque = run.outputs["rotor"]["hub_torque"][:, 0]
+    early = torque[(run.t >= 5) & (run.t < 15)].std()
+    late = torque[run.t >= 30].std()
+    assert late > 1.5 * early
 
 
 def test_modal_wiring_keeps_every_chain_row_off_the_structure():

@@ -225,7 +225,7 @@ def test_modal_twin_processes_equal_offline_simulate(tmp_path):
     from windtwin.cosim.wiring import MODAL_WIRING
     from windtwin_ros.bringup import run
 
-    modal = {"structure": {"model": "modal"}, "wind": {"type": "steady", "speed": 8.0}, "rate_hz": 200.0}
+    modal = {"structure": {"model": "modal"}, "wind": {"type": "steady", "speed": 8.0}, "rate_hz": 100.0}
     topics = [f"/wt1/{t.name}" for t in MODAL_WIRING.topics] + ["/clock"]
     bag = tmp_path / "modal.mcap"
     summary = run(dict(modal, duration_s=0.5), layout="processes", record=str(bag), domain_id=domain(), echo=None)

@@ -23,10 +23,12 @@ from windtwin.linear.modulated import modulated_form, substeps_for
 
 TOWER_MODES = ("fa_1", "fa_2", "ss_1")
 # The rotor's collective edge modes and the drivetrain's spin inertia form a 3.8 Hz mode across
-# the rotor-drivetrain bond (NREL 5-MW). The Jacobi coupling's one-step delay takes damping from
-# it: measured at 8 m/s, its torque oscillation doubles every 5 s at 100 Hz and decays at
-# 200 Hz (docs/structure.md). So the modal structure couples at 200 Hz or faster.
-MIN_RATE_HZ = 200.0
+# the rotor-drivetrain bond (NREL 5-MW). With the rotor's inputs held over the step the
+# exchange's one-step lag took damping from it (at 8 m/s its torque oscillation doubled every
+# 5-10 s at 100 Hz); the rotor now extrapolates its inputs (windtwin.cosim.modal_units), and the
+# mode decays at 100 Hz. At 50 Hz the run still diverges, so the modal structure couples at
+# 100 Hz or faster (docs/structure.md).
+MIN_RATE_HZ = 100.0
 
 
 def check_rate(rate_hz: float) -> None:

@@ -15,10 +15,19 @@ lets it be cut (docs/structure.md):
 - tower: the tower's Ritz modes (fore-aft 1 and 2, side-to-side 1) carrying the rigid
   rotor-nacelle, driven by the rotor's generalized forces, publishing their velocities.
 
-Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy only). The rotor holds its
-inputs over a step and turns its azimuth with the held rotor speed: it steps with the
-signals at mid-step (psi + Omega h / 2) and publishes its outputs at the step's end
-(psi + Omega h), so its periodic loads keep their phase.
+Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy only). The rotor turns its
+azimuth with the held rotor speed: it steps with the signals at mid-step (psi + Omega h / 2)
+and publishes its outputs at the step's end (psi + Omega h), so its periodic loads keep their
+phase. Its linear inputs (element forces, tower velocities, rotor speed) are not held over the
+step but extrapolated linearly from the last two samples, u(t) = u_k + (u_k - u_k-1)(t - t_k)/h,
+as OpenFAST's glue code extrapolates each module's inputs over the step from their recent
+values (the .fst's InterpOrder, 1 = linear; Jonkman 2013, "The new modularization framework for
+the FAST wind turbine CAE tool", AIAA 2013-0202, NREL/CP-5000-57228). The reason is
+the rotor's collective edge modes: with the rigid spin inertia on the drivetrain's side of the
+bond they form a 3.8 Hz mode across it, and with the inputs held the exchange's one-step lag
+feeds that mode (at 100 Hz its torque oscillation doubled every 5 to 10 s, docs/structure.md);
+the extrapolation takes the lag's first-order part out and the mode decays at 100 Hz. A steady
+input is not changed by it. Tower and drivetrain keep their inputs held (FMI's doStep).
 """
 
 from __future__ import annotations
@@ -159,9 +168,13 @@ class ModalRotorUnit(_ModalUnit):
         return self._unpack(self.model.output(K, self._pack(u)))
 
     def do_step(self, t_ns, h_ns, u):
+        """Step with the inputs extrapolated linearly from the last two samples (module
+        docstring): from u(t_k) to u(t_k) + (u(t_k) - u(t_k-1)) over the step."""
         self.check_inputs(t_ns, u)
+        previous = self._pack(self.held)
         self._hold(u)
-        self.model.step(self._signals(self.held, 0.5 * h_ns * NS), self._pack(self.held))
+        now = self._pack(self.held)
+        self.model.step(self._signals(self.held, 0.5 * h_ns * NS), now, now - previous)
 
     def trim(self, u) -> None:
         """The blades' equilibrium under these inputs with the signals frozen at their values."""

@@ -107,16 +107,27 @@ class ModulatedLinear:
         n = self.n
         return K[:n, :n] @ x + K[:n, n:n + self.m] @ u + K[:n, -1]
 
-    def step(self, K: np.ndarray, u: np.ndarray) -> None:
-        """Advance x over one step with the signals (K) and inputs u held (RK4)."""
+    def step(self, K: np.ndarray, u: np.ndarray, du: np.ndarray | None = None) -> None:
+        """Advance x over one step with the signals (K) held and the inputs u held (RK4), or,
+        with du, the inputs moving linearly from u to u + du over the step."""
         dt = self.h / self.substeps
         x = self.x
-        for _ in range(self.substeps):
-            k1 = self.rates(K, x, u)
-            k2 = self.rates(K, x + 0.5 * dt * k1, u)
-            k3 = self.rates(K, x + 0.5 * dt * k2, u)
-            k4 = self.rates(K, x + dt * k3, u)
-            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if du is None:
+            for _ in range(self.substeps):
+                k1 = self.rates(K, x, u)
+                k2 = self.rates(K, x + 0.5 * dt * k1, u)
+                k3 = self.rates(K, x + 0.5 * dt * k2, u)
+                k4 = self.rates(K, x + dt * k3, u)
+                x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        else:
+            rate = du / self.substeps
+            for s in range(self.substeps):
+                u0 = u + s * rate
+                k1 = self.rates(K, x, u0)
+                k2 = self.rates(K, x + 0.5 * dt * k1, u0 + 0.5 * rate)
+                k3 = self.rates(K, x + 0.5 * dt * k2, u0 + 0.5 * rate)
+                k4 = self.rates(K, x + dt * k3, u0 + rate)
+                x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         self.x = x
 
     def output(self, K: np.ndarray, u: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
