@@ -18,6 +18,7 @@ step (trapezoidal rule):
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,11 +27,20 @@ from windtwin.cosim.wiring import Bond
 
 def energy_residual(e_k, e_k1, f_k, f_k1, h: float) -> float:
     """ECCO energy residual of one bond over one macro step (J), see the module docstring."""
-    e_k = np.asarray(e_k, dtype=float)
-    f_k = np.asarray(f_k, dtype=float)
-    de = np.asarray(e_k1, dtype=float) - e_k
-    df = np.asarray(f_k1, dtype=float) - f_k
-    return float(abs(np.dot(e_k.ravel(), df.ravel()) - np.dot(f_k.ravel(), de.ravel())) * h / 2.0)
+    e_k = np.asarray(e_k, dtype=float).ravel()
+    f_k = np.asarray(f_k, dtype=float).ravel()
+    return _step_energies(e_k, np.asarray(e_k1, dtype=float).ravel(), f_k, np.asarray(f_k1, dtype=float).ravel(),
+                          h, np.dot)[0]
+
+
+def _step_energies(e_k, e_k1, f_k, f_k1, h: float, dot) -> tuple[float, float, float]:
+    """(residual, energy the flow side saw, energy the effort side saw) of one step (J), with
+    `dot` the product of an effort and a flow: np.dot for vectors, operator.mul for floats
+    (a one-entry np.dot is that one product, so both give the same bits)."""
+    residual = float(abs(dot(e_k, f_k1 - f_k) - dot(f_k, e_k1 - e_k)) * h / 2.0)
+    flow_side = float(dot(e_k, f_k + f_k1)) * h / 2.0
+    effort_side = float(dot(f_k, e_k + e_k1)) * h / 2.0
+    return residual, flow_side, effort_side
 
 
 @dataclass
@@ -47,18 +57,21 @@ class BondAudit:
     energy_flow_side: float = 0.0
     energy_effort_side: float = 0.0
     steps: int = 0
-    _last: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    _last: tuple | None = field(default=None, repr=False)
 
     def update(self, e: np.ndarray, f: np.ndarray) -> float:
         """Add the sample of the next step end; returns this step's residual (0 for the first)."""
-        e = np.array(e, dtype=float, copy=True).ravel()
-        f = np.array(f, dtype=float, copy=True).ravel()
+        e = np.array(e, dtype=float).ravel()   # copies: the caller's arrays may change
+        f = np.array(f, dtype=float).ravel()
+        dot = np.dot
+        if e.size == 1 and f.size == 1:     # a scalar bond: Python floats, same operations
+            e, f, dot = float(e[0]), float(f[0]), operator.mul
         residual = 0.0
         if self._last is not None:
             e0, f0 = self._last
-            residual = energy_residual(e0, e, f0, f, self.h)
-            self.energy_flow_side += float(np.dot(e0, f0 + f)) * self.h / 2.0
-            self.energy_effort_side += float(np.dot(f0, e0 + e)) * self.h / 2.0
+            residual, flow_side, effort_side = _step_energies(e0, e, f0, f, self.h, dot)
+            self.energy_flow_side += flow_side
+            self.energy_effort_side += effort_side
             self.energy_residual += residual
             self.steps += 1
         self._last = (e, f)

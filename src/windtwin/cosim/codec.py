@@ -15,12 +15,14 @@ falls back to the full CDR decoder (entries looked up by name) when it does not.
 
 from __future__ import annotations
 
+import math
 import struct
 from typing import Mapping
 
 import numpy as np
 
 from windtwin.bag import cdr
+from windtwin.cosim.subsystem import CheckedInputs
 from windtwin.cosim.wiring import CLOCK, JOINT_FIELDS, JOINT_STATE, VECTOR_AXES, Topic, Wiring
 
 _F8 = np.dtype("<f8")
@@ -72,6 +74,7 @@ class TopicLayout:
         # static pieces between the stamp and the value runs (for a byte-exact join)
         self._static_check = self._static_regions()
         self._matched = None
+        self._matched_slots = None
 
     # -- building the template ------------------------------------------------------------------
     def _joint_message(self, value) -> dict:
@@ -98,6 +101,8 @@ class TopicLayout:
                 raise RuntimeError(f"codec: cannot place value {k} of {self.topic.name} in its CDR template")
             offsets.append(at)
         offsets = np.array(offsets, dtype=np.int64)
+        if np.any((offsets - STAMP_OFFSET) % 8 != 0):   # CDR aligns a float64 to 8 after the header
+            raise RuntimeError(f"codec: a value of {self.topic.name} is not 8-aligned in its CDR template")
         self.field_start: dict[str, int] = {}  # field or axis -> byte offset of its first value
         if self.type == JOINT_STATE:
             n = len(self.names)
@@ -132,26 +137,33 @@ class TopicLayout:
         """The payload has this template's layout (same length and static bytes). The last
         payload that matched is remembered, so the several inputs read from one message
         compare it once."""
+        return self.slots(payload) is not None
+
+    def slots(self, payload: bytes) -> np.ndarray | None:
+        """The payload after its header as float64 slots (a read-only view: the value at byte
+        offset o is slot (o - 4) // 8) when it has the template's layout, else None."""
         if payload is self._matched:
-            return True
+            return self._matched_slots
         if len(payload) != len(self.template):
-            return False
+            return None
         t = self.template
-        if all(payload[a:b] == t[a:b] for a, b in self._static_check):
-            if type(payload) is bytes:      # immutable: the same object keeps matching
-                self._matched = payload
-            return True
-        return False
+        if not all(payload[a:b] == t[a:b] for a, b in self._static_check):
+            return None
+        slots = np.frombuffer(payload, dtype=_F8, count=(len(payload) - STAMP_OFFSET) // 8, offset=STAMP_OFFSET)
+        if type(payload) is bytes:      # immutable: the same object keeps matching
+            self._matched, self._matched_slots = payload, slots
+        return slots
 
 
 class _Encoder:
     """One node's pre-built payload: the template's bytes (a buffer reused at every encode),
-    the values in slot order and their bytes, the port pieces and the byte runs."""
+    the values in slot order (a view into the codec's array of all topics' values) and their
+    bytes, the port pieces and the byte runs."""
 
-    def __init__(self, template: bytes, pieces: list, total: int, runs: list):
+    def __init__(self, template: bytes, pieces: list, runs: list, values: np.ndarray):
         self.buffer = bytearray(template)
-        self.values = np.zeros(total, dtype=_F8)
-        self.raw = memoryview(self.values).cast("B")
+        self.values = values
+        self.raw = memoryview(values).cast("B")
         self.pieces, self.runs = pieces, runs
 
 
@@ -169,11 +181,18 @@ class TopicCodec:
         self.dims = dict(dims)
         self.namespace = namespace
         self.layouts = {t.name: TopicLayout(t, dims, namespace) for t in wiring.topics}
-        self._encoders = {node: self._encoder(node) for node in wiring.node_names}
+        plans = {node: self._encoder_plan(node) for node in wiring.node_names}
+        # every topic's values in one array: one finiteness check covers them all (`all_finite`)
+        self._values = np.zeros(sum(total for _, _, total, _ in plans.values()), dtype=_F8)
+        self._encoders, start = {}, 0
+        for node, (template, pieces, total, runs) in plans.items():
+            self._encoders[node] = _Encoder(template, pieces, runs, self._values[start:start + total])
+            start += total
         self._decoders = {node: self._decoder(node, unit) for node, unit in (units or {}).items()}
 
     # -- encoding ---------------------------------------------------------------------------
-    def _encoder(self, node: str):
+    def _encoder_plan(self, node: str):
+        """(template, port pieces, value slots count, byte runs) of the topic `node` publishes."""
         topic = self.wiring.topic_of(node)
         layout = self.layouts[topic.name]
         pieces = []  # (port, first value slot, entries count)
@@ -201,7 +220,7 @@ class TopicCodec:
             if k == total or offsets[k] != offsets[k - 1] + 8:
                 runs.append((int(offsets[begin]), 8 * begin, 8 * k))
                 begin = k
-        return _Encoder(layout.template, [(port, at, at + count) for port, at, count in pieces], total, runs)
+        return layout.template, [(port, at, at + count) for port, at, count in pieces], total, runs
 
     def encoded_ports(self, node: str) -> set[str]:
         """The output ports of `node` its topic carries."""
@@ -225,6 +244,10 @@ class TopicCodec:
         """The float64 values of the last payload `encode` made for `node` (a view, slot order)."""
         return self._encoders[node].values
 
+    def all_finite(self) -> bool:
+        """The values of the last payload of every topic are all finite (one check of them all)."""
+        return bool(np.isfinite(self._values).all())
+
     def message(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> dict:
         """The same message as a dict (for tools and tests)."""
         topic = self.wiring.topic_of(node)
@@ -232,39 +255,53 @@ class TopicCodec:
 
     # -- decoding ---------------------------------------------------------------------------
     def _decoder(self, node: str, unit):
-        plan = []  # (input port, topic, kind, offsets or (names, field), reduce, size)
+        """(input port, topic, field, first slot, slot end, entry names, reduce) per input of
+        `node`: where its values are in the payload's float64 slots (`TopicLayout.slots`)."""
+        plan = []
         for port in unit.input_ports:
             c = self.wiring.input_source(node, port.name)
             topic = self.wiring.topic_of(c.source[0])
             layout = self.layouts[topic.name]
-            places = topic.port_fields().get(c.source[1])
-            group, fld = places[0]
+            group, fld = topic.port_fields()[c.source[1]][0]
             if group is None:
-                first = layout.field_start[fld]
-                names = None
-                count = 1
+                first, names, count = layout.field_start[fld], None, 1
             else:
                 gi = topic.entries.index(group)
                 before = sum(len(n) for n in layout.group_names[:gi])
                 names = layout.group_names[gi]
-                first = layout.field_start[fld] + 8 * before
-                count = len(names)
+                first, count = layout.field_start[fld] + 8 * before, len(names)
             take = count if (c.reduce == "sum" or port.size == count) else 1
-            plan.append((port.name, topic.name, fld, first, take, names, c.reduce))
-        return plan
+            slot = (first - STAMP_OFFSET) // 8
+            plan.append((port.name, topic.name, fld, slot, slot + take, names, c.reduce))
+        sized = all(p.size == (1 if reduce == "sum" else hi - lo)
+                    for (_, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
+        return plan, unit if sized else None
 
-    def inputs(self, node: str, payloads: Mapping[str, bytes]) -> dict[str, np.ndarray]:
-        """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads."""
-        u = {}
+    def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False) -> dict[str, np.ndarray]:
+        """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads: each
+        a new float64 array.
+
+        checked=True: the caller vouches that the payloads are this codec's own encodings of
+        values it found finite (`all_finite`; the offline master does). The inputs then come
+        back as `CheckedInputs`, which the unit's `check_inputs` passes at once; a sum that
+        overflowed to infinity, or an input whose size is not its port's, leaves them a plain
+        dict, which the unit checks as usual.
+        """
+        plan, unit = self._decoders[node]
+        u = CheckedInputs(unit) if checked and unit is not None else {}
         fallback: dict[str, dict] = {}
-        for port, topic, fld, first, take, names, reduce in self._decoders[node]:
+        for port, topic, fld, lo, hi, names, reduce in plan:
             payload = payloads[topic]
-            layout = self.layouts[topic]
-            if layout.matches(payload):
-                values = np.frombuffer(payload, dtype=_F8, count=take, offset=first).astype(float)
+            slots = self.layouts[topic].slots(payload)
+            values = slots[lo:hi] if slots is not None else self._by_name(topic, payload, fld, names, hi - lo,
+                                                                           fallback)
+            if reduce == "sum":
+                total = float(np.sum(values))
+                u[port] = np.array([total])
+                if not math.isfinite(total) and type(u) is CheckedInputs:
+                    u = dict(u)
             else:
-                values = self._by_name(topic, payload, fld, names, take, fallback)
-            u[port] = np.array([float(np.sum(values))]) if reduce == "sum" else values
+                u[port] = values.copy()
         return u
 
     def _by_name(self, topic: str, payload: bytes, fld: str, names, take: int, cache: dict) -> np.ndarray:

@@ -79,11 +79,11 @@ class Master:
         units = self.twin.units
         codec = self.codec
         topics = {n: self.wiring.topic_of(n).name for n in order}
-        encode = [(n, topics[n], codec.last_values(n)) for n in order]
+        encode = [(n, topics[n]) for n in order]
         unencoded = [(n, p.name) for n in order for p in units[n].output_ports
                      if p.name not in codec.encoded_ports(n)]
-        bonds = [(BondAudit(b, self.h), b.effort, b.flow) for b in self.wiring.bonds]
-        audits = {audit.bond.name: audit for audit, _, _ in bonds}
+        bonds = [_BondFeed(BondAudit(b, self.h), units) for b in self.wiring.bonds]
+        audits = {feed.audit.bond.name: feed.audit for feed in bonds}
         if writer is not None:
             for n in order:
                 writer.add_topic(self.topic(topics[n]), self.wiring.topic_of(n).type)
@@ -98,11 +98,12 @@ class Master:
         wall0 = time.perf_counter()
         step_ns = self.twin.step_ns
         clock = time.perf_counter
+        stepped = [(n, units[n].do_step) for n in order]
         for k in range(n_steps + 1):
             stamp = k * step_ns
             outputs = {n: units[n].outputs() for n in order}
-            payloads = {topic: codec.encode(n, outputs[n], stamp) for n, topic, _ in encode}
-            if not _all_finite(encode, unencoded, outputs):
+            payloads = {topic: codec.encode(n, outputs[n], stamp) for n, topic in encode}
+            if not (codec.all_finite() and _all_finite(outputs, unencoded)):
                 bad = _first_nonfinite(outputs)
                 stopped = SimulationError(bad[0], bad[1], stamp, "output is not finite")
                 break
@@ -121,10 +122,8 @@ class Master:
                 for n in order:
                     for port, value in outputs[n].items():
                         history[n].setdefault(port, []).append(np.asarray(value, dtype=float).ravel())
-            for audit, (e_node, e_port), (f_node, f_port) in bonds:
-                e = outputs[e_node][e_port]
-                f = outputs[f_node][f_port]
-                audit.update(e, f if np.shape(f) == np.shape(e) else np.broadcast_to(f, np.shape(e)))
+            for feed in bonds:
+                feed.update(outputs)
             if on_step is not None:
                 try:
                     on_step(k, audits)
@@ -135,9 +134,10 @@ class Master:
             if k == n_steps:
                 break
             try:
-                for n in order:
+                for n, do_step in stepped:
                     t0 = clock()
-                    units[n].do_step(stamp, step_ns, codec.inputs(n, payloads))
+                    # the outputs were all found finite above: the decoded inputs need no second check
+                    do_step(stamp, step_ns, codec.inputs(n, payloads, checked=True))
                     share[n] += clock() - t0
             except SimulationError as exc:
                 stopped = exc
@@ -166,13 +166,26 @@ def run_farm(masters: list[Master], n_steps: int, writer=None, on_step=None,
     return results
 
 
-def _all_finite(encode, unencoded, outputs) -> bool:
-    """Every output is finite: the values of the payloads just encoded, and the few output
-    ports no topic carries."""
-    for _, _, values in encode:
-        if not np.isfinite(values).all():
-            return False
-    return all(np.isfinite(outputs[n][p]).all() for n, p in unencoded)
+class _BondFeed:
+    """One bond's audit fed from the master's outputs: the effort and the flow of each step
+    end, a flow of size 1 repeated over a vector effort's entries (`windtwin.cosim.wiring.Bond`)."""
+
+    def __init__(self, audit: BondAudit, units):
+        self.audit = audit
+        (self.e_node, self.e_port), (self.f_node, self.f_port) = audit.bond.effort, audit.bond.flow
+        sizes = [units[node].port(port).size for node, port in (audit.bond.effort, audit.bond.flow)]
+        self.repeat = sizes[1] != sizes[0]
+
+    def update(self, outputs) -> None:
+        e = outputs[self.e_node][self.e_port]
+        f = outputs[self.f_node][self.f_port]
+        self.audit.update(e, np.broadcast_to(f, np.shape(e)) if self.repeat else f)
+
+
+def _all_finite(outputs, ports) -> bool:
+    """The output ports (node, port) no topic carries are all finite (the codec checks the
+    values it encoded, `TopicCodec.all_finite`)."""
+    return all(np.isfinite(outputs[n][p]).all() for n, p in ports)
 
 
 def _first_nonfinite(outputs: dict[str, dict[str, np.ndarray]]):

@@ -65,6 +65,22 @@ class Port:
 Values = Mapping[str, np.ndarray]
 
 
+class CheckedInputs(dict):
+    """Inputs already checked for the unit `checked_for`: every input port present, each a
+    float64 array of its port's size, all finite. Its `check_inputs` passes them at once.
+
+    Only the topic codec makes them (`TopicCodec.inputs(..., checked=True)`), for the offline
+    master, which has checked every output finite before it decodes the next inputs from
+    them; inputs from anywhere else (a ROS message, a caller's dict) are checked in full.
+    """
+
+    __slots__ = ("checked_for",)
+
+    def __init__(self, checked_for: "Subsystem"):
+        super().__init__()
+        self.checked_for = checked_for
+
+
 class Subsystem(ABC):
     """Base class of a co-simulation unit (u, p, x, y; `do_step`, `outputs`).
 
@@ -130,6 +146,8 @@ class Subsystem(ABC):
 
     def check_inputs(self, t_ns: int, u: Values) -> None:
         """Raise SimulationError naming the port when an input is missing or not finite."""
+        if type(u) is CheckedInputs and u.checked_for is self:
+            return
         ports = self.input_ports
         try:
             values = [u[port.name] for port in ports]
