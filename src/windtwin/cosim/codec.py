@@ -156,15 +156,12 @@ class TopicLayout:
 
 
 class _Encoder:
-    """One node's pre-built payload: the template's bytes (a buffer reused at every encode),
-    the values in slot order (a view into the codec's array of all topics' values) and their
-    bytes, the port pieces and the byte runs."""
+    """One node's payload, written in place: its bytes (a span of the codec's buffer of every
+    template), where its stamp goes, a float64 view of the value slots of each port it carries
+    and the indices of all its value slots in the buffer's float64 slots."""
 
-    def __init__(self, template: bytes, pieces: list, runs: list, values: np.ndarray):
-        self.buffer = bytearray(template)
-        self.values = values
-        self.raw = memoryview(values).cast("B")
-        self.pieces, self.runs = pieces, runs
+    def __init__(self, span: memoryview, stamp_at: int, pieces: list, value_slots: np.ndarray):
+        self.span, self.stamp_at, self.pieces, self.value_slots = span, stamp_at, pieces, value_slots
 
 
 class TopicCodec:
@@ -181,24 +178,40 @@ class TopicCodec:
         self.dims = dict(dims)
         self.namespace = namespace
         self.layouts = {t.name: TopicLayout(t, dims, namespace) for t in wiring.topics}
-        plans = {node: self._encoder_plan(node) for node in wiring.node_names}
-        # every topic's values in one array: one finiteness check covers them all (`all_finite`)
-        self._values = np.zeros(sum(total for _, _, total, _ in plans.values()), dtype=_F8)
-        self._encoders, start = {}, 0
-        for node, (template, pieces, total, runs) in plans.items():
-            self._encoders[node] = _Encoder(template, pieces, runs, self._values[start:start + total])
-            start += total
+        self._encoders = self._place_templates()
         self._decoders = {node: self._decoder(node, unit) for node, unit in (units or {}).items()}
 
     # -- encoding ---------------------------------------------------------------------------
+    def _place_templates(self) -> dict[str, _Encoder]:
+        """Every node's template in one buffer, each starting 4 bytes before an 8-byte boundary,
+        so that all values (8-aligned after the 4-byte header) are slots of one float64 view
+        of it: a port's values are written through a view, and one finiteness check over the
+        value slots covers every topic (`all_finite`)."""
+        starts, end = {}, 0
+        for node in self.wiring.node_names:
+            start = end + (4 - end) % 8
+            starts[node] = start
+            end = start + len(self.layouts[self.wiring.topic_of(node).name].template)
+        buffer = np.zeros(end + (-end) % 8, dtype=np.uint8)
+        self._buffer, self._slots = memoryview(buffer), buffer.view(_F8)
+        encoders = {}
+        for node, start in starts.items():
+            template, pieces, offsets = self._encoder_plan(node)
+            buffer[start:start + len(template)] = np.frombuffer(template, dtype=np.uint8)
+            slots = (start + offsets) // 8
+            views = [(port, self._slots[slots[lo]:slots[lo] + hi - lo]) for port, lo, hi in pieces]
+            encoders[node] = _Encoder(self._buffer[start:start + len(template)], start + STAMP_OFFSET, views, slots)
+        self._value_slots = np.concatenate([e.value_slots for e in encoders.values()])
+        return encoders
+
     def _encoder_plan(self, node: str):
-        """(template, port pieces, value slots count, byte runs) of the topic `node` publishes."""
+        """(template, port pieces (port, first value slot, slot end), byte offset of every value
+        slot) of the topic `node` publishes; a port's slots are contiguous bytes."""
         topic = self.wiring.topic_of(node)
         layout = self.layouts[topic.name]
         pieces = []  # (port, first value slot, entries count)
         if topic.type == JOINT_STATE:
             n = len(layout.names)
-            total = len(layout.fields) * n
             start = 0
             for g, names in zip(topic.entries, layout.group_names):
                 for fi, f in enumerate(layout.fields):
@@ -207,46 +220,33 @@ class TopicCodec:
                         pieces.append((port, fi * n + start, len(names)))
                 start += len(names)
         else:
-            total = 3
             for i, axis in enumerate(VECTOR_AXES):
                 if axis in topic.axes:
                     pieces.append((topic.axes[axis], i, 1))
-        offsets = layout.value_offsets
-        # contiguous runs of value slots, to write with one slice each: (byte offset, first
-        # byte, end byte) of the run in the values' bytes
-        runs = []
-        begin = 0
-        for k in range(1, total + 1):
-            if k == total or offsets[k] != offsets[k - 1] + 8:
-                runs.append((int(offsets[begin]), 8 * begin, 8 * k))
-                begin = k
-        return layout.template, [(port, at, at + count) for port, at, count in pieces], total, runs
+        return layout.template, [(port, at, at + count) for port, at, count in pieces], layout.value_offsets
 
     def encoded_ports(self, node: str) -> set[str]:
         """The output ports of `node` its topic carries."""
-        return {port for port, _, _ in self._encoders[node].pieces}
+        return {port for port, _ in self._encoders[node].pieces}
 
     def encode(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> bytes:
-        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns. The values are
-        written into the node's template buffer, kept from call to call (`last_values`)."""
+        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns. The stamp and the
+        values are written into the node's template in place, kept from call to call
+        (`last_values`); the bytes returned are a copy."""
         enc = self._encoders[node]
-        values = enc.values
-        for port, lo, hi in enc.pieces:
+        for port, view in enc.pieces:
             value = outputs[port]
-            values[lo:hi] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
-        buf, raw = enc.buffer, enc.raw
-        _STAMP.pack_into(buf, STAMP_OFFSET, *split_stamp(stamp_ns))
-        for offset, lo, hi in enc.runs:
-            buf[offset:offset + hi - lo] = raw[lo:hi]
-        return bytes(buf)
+            view[...] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
+        _STAMP.pack_into(self._buffer, enc.stamp_at, *split_stamp(stamp_ns))
+        return bytes(enc.span)
 
     def last_values(self, node: str) -> np.ndarray:
-        """The float64 values of the last payload `encode` made for `node` (a view, slot order)."""
-        return self._encoders[node].values
+        """The float64 values of the last payload `encode` made for `node` (a copy, slot order)."""
+        return self._slots[self._encoders[node].value_slots]
 
     def all_finite(self) -> bool:
         """The values of the last payload of every topic are all finite (one check of them all)."""
-        return bool(np.isfinite(self._values).all())
+        return bool(np.isfinite(self._slots[self._value_slots]).all())
 
     def message(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> dict:
         """The same message as a dict (for tools and tests)."""
