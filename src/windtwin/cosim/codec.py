@@ -255,7 +255,7 @@ class TopicCodec:
 
     # -- decoding ---------------------------------------------------------------------------
     def _decoder(self, node: str, unit):
-        """(input port, topic, field, first slot, slot end, entry names, reduce) per input of
+        """(input port, topic, its layout, field, first slot, slot end, entry names, reduce) per input of
         `node`: where its values are in the payload's float64 slots (`TopicLayout.slots`)."""
         plan = []
         for port in unit.input_ports:
@@ -272,9 +272,9 @@ class TopicCodec:
                 first, count = layout.field_start[fld] + 8 * before, len(names)
             take = count if (c.reduce == "sum" or port.size == count) else 1
             slot = (first - STAMP_OFFSET) // 8
-            plan.append((port.name, topic.name, fld, slot, slot + take, names, c.reduce))
+            plan.append((port.name, topic.name, layout, fld, slot, slot + take, names, c.reduce))
         sized = all(p.size == (1 if reduce == "sum" else hi - lo)
-                    for (_, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
+                    for (_, _, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
         return plan, unit if sized else None
 
     def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False) -> dict[str, np.ndarray]:
@@ -290,13 +290,13 @@ class TopicCodec:
         plan, unit = self._decoders[node]
         u = CheckedInputs(unit) if checked and unit is not None else {}
         fallback: dict[str, dict] = {}
-        for port, topic, fld, lo, hi, names, reduce in plan:
+        for port, topic, layout, fld, lo, hi, names, reduce in plan:
             payload = payloads[topic]
-            slots = self.layouts[topic].slots(payload)
+            slots = layout.slots(payload)
             values = slots[lo:hi] if slots is not None else self._by_name(topic, payload, fld, names, hi - lo,
                                                                            fallback)
             if reduce == "sum":
-                total = float(np.sum(values))
+                total = float(np.add.reduce(values))   # np.sum without its wrapper
                 u[port] = np.array([total])
                 if not math.isfinite(total) and type(u) is CheckedInputs:
                     u = dict(u)

@@ -84,6 +84,12 @@ def _a(value: float) -> np.ndarray:
     return np.array([float(value)])
 
 
+def _scalars(names, values) -> dict[str, np.ndarray]:
+    """Output ports of size 1: name -> its one-entry array, the rows of one array of the values
+    (a sequence, or a float64 array no one else holds: its rows are not copied)."""
+    return dict(zip(names, np.asarray(values, dtype=float).reshape(-1, 1)))
+
+
 # ---------------------------------------------------------------------------------------
 class WindUnit(Subsystem):
     """Rotor-effective wind speed (m/s) from a `windtwin.wind` input, sampled at each step end.
@@ -140,6 +146,7 @@ class ControllerUnit(Subsystem):
         Port("measured_generator_speed", "signal", "rad/s", 1, "filtered generator speed"),
         Port("electrical_power", "signal", "W", 1, "electrical power"),
     )
+    _OUTPUTS = tuple(p.name for p in output_ports)
 
     def __init__(self, controller: dict, initial: dict | None = None):
         from windtwin.cosim.controllers import make_controller
@@ -166,13 +173,8 @@ class ControllerUnit(Subsystem):
         return {k: v for k, v in params.items() if isinstance(v, (int, float))}
 
     def outputs(self):
-        return {
-            "pitch": _a(self.pitch),
-            "pitch_rate": _a(self.pitch_rate),
-            "generator_torque": _a(self.torque),
-            "measured_generator_speed": _a(self.measured_speed),
-            "electrical_power": _a(self.controller.electrical_power(self.torque, self.measured_speed)),
-        }
+        power = self.controller.electrical_power(self.torque, self.measured_speed)
+        return _scalars(self._OUTPUTS, (self.pitch, self.pitch_rate, self.torque, self.measured_speed, power))
 
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
@@ -397,6 +399,11 @@ class RotorUnit(_LinearSubsystem):
         self.unit = LinearUnit(**linear)
         self.u = np.zeros(nb * (n + 1)) if u0 is None else np.array(u0, dtype=float)
         self.blade_states = list(blade_states or [f"x{k}" for k in range(self.unit.A.shape[0] // nb)])
+        # where each output is in y (per blade [v1..vN, x1..xN, F_root]) and u (per blade [v_root, F1..FN])
+        y_rows = np.arange(nb * (2 * n + 1)).reshape(nb, 2 * n + 1)
+        self._velocity_rows, self._position_rows = y_rows[:, :n].ravel(), y_rows[:, n:2 * n].ravel()
+        self._root_rows = y_rows[:, 2 * n].copy()
+        self._force_columns = np.arange(nb * (n + 1)).reshape(nb, n + 1)[:, 1:].ravel()
         self.state_names = tuple(f"blade{b}.{s}" for b in range(1, nb + 1) for s in self.blade_states)
         self.input_ports = (
             Port("element_force", "effort", "N", ne, "aerodynamic force on each blade element"),
@@ -444,24 +451,22 @@ class RotorUnit(_LinearSubsystem):
                     blade_states=self.blade_states)
 
     def _pack(self, u) -> np.ndarray:
-        n = self.n_elements
-        force = np.asarray(u["element_force"], dtype=float).reshape(self.n_blades, n)
-        hub = float(u["hub_velocity"][0])
-        return np.concatenate([np.concatenate([[hub], force[b]]) for b in range(self.n_blades)])
+        nb, n = self.n_blades, self.n_elements
+        packed = np.empty((nb, n + 1))
+        packed[:, 0] = float(u["hub_velocity"][0])
+        packed[:, 1:] = np.asarray(u["element_force"], dtype=float).reshape(nb, n)
+        return packed.ravel()
 
     def _unpack(self, y, u):
-        n, nb = self.n_elements, self.n_blades
-        y = y.reshape(nb, 2 * n + 1)
-        u = u.reshape(nb, n + 1)
-        root = y[:, 2 * n].copy()
+        root = y.take(self._root_rows)
         return {
-            "element_velocity": y[:, :n].ravel().copy(),
-            "element_velocity_ip": np.zeros(nb * n),
-            "element_position": y[:, n:2 * n].ravel().copy(),
-            "element_load": u[:, 1:].ravel().copy(),
+            "element_velocity": y.take(self._velocity_rows),
+            "element_velocity_ip": np.zeros(self.n_blades * self.n_elements),
+            "element_position": y.take(self._position_rows),
+            "element_load": u.take(self._force_columns),
             "root_force": root,
-            "hub_force": _a(np.sum(root)),
-            "hub_velocity": _a(u[0, 0]),
+            "hub_force": np.add.reduce(root, keepdims=True),   # np.sum(root) as a 1-entry array
+            "hub_velocity": u[:1].copy(),
         }
 
     def trim(self, u) -> None:
@@ -530,7 +535,7 @@ class DrivetrainUnit(_LinearSubsystem):
         return np.array([float(u["aero_torque"][0]), float(u["generator_torque"][0])])
 
     def _unpack(self, y, u):
-        return {name: np.array([y[i]]) for i, name in enumerate(self._OUTPUTS)}
+        return _scalars(self._OUTPUTS, y)
 
     def trim(self, aero_torque: float, generator_torque: float, rotor_speed: float) -> None:
         """Steady state at rotor_speed with these torques (their balance is the caller's).
@@ -588,7 +593,7 @@ class TowerUnit(_LinearSubsystem):
         return np.array([float(u["top_force"][0])])
 
     def _unpack(self, y, u):
-        return {"top_velocity": np.array([y[0]]), "top_displacement": np.array([y[1]]), "top_force": u.copy()}
+        return dict(_scalars(("top_velocity", "top_displacement"), y), top_force=u.copy())
 
     def trim(self, top_force: float) -> None:
         self.u = np.array([top_force])
