@@ -61,11 +61,11 @@ class BondAudit:
 
     def update(self, e: np.ndarray, f: np.ndarray) -> float:
         """Add the sample of the next step end; returns this step's residual (0 for the first)."""
-        e = np.array(e, dtype=float).ravel()   # copies: the caller's arrays may change
-        f = np.array(f, dtype=float).ravel()
-        dot = np.dot
+        e, f = np.asarray(e, dtype=float), np.asarray(f, dtype=float)
         if e.size == 1 and f.size == 1:     # a scalar bond: Python floats, same operations
-            e, f, dot = float(e[0]), float(f[0]), operator.mul
+            e, f, dot = e.item(), f.item(), operator.mul
+        else:                               # copies: the caller's arrays may change
+            e, f, dot = np.array(e).ravel(), np.array(f).ravel(), np.dot
         residual = 0.0
         if self._last is not None:
             e0, f0 = self._last

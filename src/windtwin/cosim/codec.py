@@ -143,16 +143,27 @@ class TopicLayout:
         """The payload after its header as float64 slots (a read-only view: the value at byte
         offset o is slot (o - 4) // 8) when it has the template's layout, else None."""
         if payload is self._matched:
+            if self._matched_slots is None:
+                self._matched_slots = self._view(payload)
             return self._matched_slots
         if len(payload) != len(self.template):
             return None
         t = self.template
         if not all(payload[a:b] == t[a:b] for a, b in self._static_check):
             return None
-        slots = np.frombuffer(payload, dtype=_F8, count=(len(payload) - STAMP_OFFSET) // 8, offset=STAMP_OFFSET)
+        slots = self._view(payload)
         if type(payload) is bytes:      # immutable: the same object keeps matching
             self._matched, self._matched_slots = payload, slots
         return slots
+
+    def made(self, payload: bytes) -> None:
+        """`payload` was made from this template (the codec's own encoding): it matches without
+        a comparison, its slots viewed when first read."""
+        self._matched, self._matched_slots = payload, None
+
+    @staticmethod
+    def _view(payload: bytes) -> np.ndarray:
+        return np.frombuffer(payload, dtype=_F8, count=(len(payload) - STAMP_OFFSET) // 8, offset=STAMP_OFFSET)
 
 
 class _Encoder:
@@ -160,8 +171,10 @@ class _Encoder:
     template), where its stamp goes, a float64 view of the value slots of each port it carries
     and the indices of all its value slots in the buffer's float64 slots."""
 
-    def __init__(self, span: memoryview, stamp_at: int, pieces: list, value_slots: np.ndarray):
-        self.span, self.stamp_at, self.pieces, self.value_slots = span, stamp_at, pieces, value_slots
+    def __init__(self, layout: TopicLayout, span: memoryview, stamp_at: int, pieces: list,
+                 value_slots: np.ndarray):
+        self.layout, self.span, self.stamp_at = layout, span, stamp_at
+        self.pieces, self.value_slots = pieces, value_slots
 
 
 class TopicCodec:
@@ -200,7 +213,8 @@ class TopicCodec:
             buffer[start:start + len(template)] = np.frombuffer(template, dtype=np.uint8)
             slots = (start + offsets) // 8
             views = [(port, self._slots[slots[lo]:slots[lo] + hi - lo]) for port, lo, hi in pieces]
-            encoders[node] = _Encoder(self._buffer[start:start + len(template)], start + STAMP_OFFSET, views, slots)
+            encoders[node] = _Encoder(self.layouts[self.wiring.topic_of(node).name],
+                                      self._buffer[start:start + len(template)], start + STAMP_OFFSET, views, slots)
         self._value_slots = np.concatenate([e.value_slots for e in encoders.values()])
         return encoders
 
@@ -238,7 +252,9 @@ class TopicCodec:
             value = outputs[port]
             view[...] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
         _STAMP.pack_into(self._buffer, enc.stamp_at, *split_stamp(stamp_ns))
-        return bytes(enc.span)
+        payload = bytes(enc.span)
+        enc.layout.made(payload)
+        return payload
 
     def last_values(self, node: str) -> np.ndarray:
         """The float64 values of the last payload `encode` made for `node` (a copy, slot order)."""
