@@ -1,6 +1,7 @@
-"""The allocation-free hot path of the master (issue 12): the codec's reused payload buffers,
-its remembered template match and the fast path of `Subsystem.check_inputs` behave exactly as
-the plain code did."""
+"""The allocation-free hot path of the master (issue 12): the codec's reused payload buffers
+(one buffer of every template), its remembered template match, the fast path of
+`Subsystem.check_inputs`, the master's `CheckedInputs` and the scalar bond audit behave
+exactly as the plain code did."""
 
 from __future__ import annotations
 
@@ -8,8 +9,12 @@ import numpy as np
 import pytest
 
 from windtwin.bag import cdr
+from windtwin.cosim.bonds import BondAudit, energy_residual
+from windtwin.cosim.codec import TopicCodec
 from windtwin.cosim.config import load_config
+from windtwin.cosim.subsystem import CheckedInputs
 from windtwin.cosim.twin import build_twin
+from windtwin.cosim.wiring import MODAL_WIRING, TWIN_WIRING, Bond
 from windtwin.errors import SimulationError
 
 
@@ -87,3 +92,118 @@ def test_check_inputs_accepts_lists_and_arrays_of_the_right_size(twin):
     unit = twin.units["controller"]
     unit.check_inputs(0, dict(_valid_inputs(unit), generator_speed=np.array([100.0])))
     unit.check_inputs(0, dict(_valid_inputs(unit), generator_speed=[100.0]))
+
+
+# -- the codec's one buffer of templates (every topic of both tables) ----------------------------
+DIMS = {"blades": 3, "elements": 4, "tower_modes": 3}
+
+
+def _outputs_for(topic, rng) -> dict:
+    """Random outputs for every port the topic carries: a group's size, or 1 (repeated over the
+    group's entries) for about a third of them."""
+    out = {}
+    for group in topic.entries:
+        for port in group.ports().values():
+            size = 1 if rng.random() < 0.3 else len(group.expand(DIMS))
+            out.setdefault(port, rng.normal(scale=1e3, size=size))
+    for port in topic.axes.values():
+        out[port] = rng.normal(size=1)
+    return out
+
+
+def _message_by_hand(topic, outputs, stamp_ns, frame) -> dict:
+    """The message the wiring table describes (its docstring), built without the codec."""
+    header = {"stamp": {"sec": stamp_ns // 10**9, "nanosec": stamp_ns % 10**9}, "frame_id": frame}
+    if topic.axes:
+        return {"header": header, "vector": {a: float(outputs[topic.axes[a]][0]) if a in topic.axes else 0.0
+                                             for a in ("x", "y", "z")}}
+    msg = {"header": header, "name": topic.names(DIMS)}
+    for fld in ("position", "velocity", "effort"):
+        values = []
+        for group in topic.entries:
+            n = len(group.expand(DIMS))
+            port = getattr(group, fld)
+            values += [0.0] * n if port is None else np.broadcast_to(outputs[port], (n,)).tolist()
+        msg[fld] = values if any(getattr(g, fld) is not None for g in topic.entries) else []
+    return msg
+
+
+@pytest.mark.parametrize("wiring", [TWIN_WIRING, MODAL_WIRING], ids=["twin", "modal"])
+def test_every_topic_encodes_as_the_cdr_encoder_of_its_message(wiring):
+    codec = TopicCodec(wiring, DIMS, "/wt7")
+    rng = np.random.default_rng(12)
+    kept = []
+    for stamp in (0, 1_999_999_999, 61_230_000_000):
+        for node in wiring.node_names:
+            topic = wiring.topic_of(node)
+            y = _outputs_for(topic, rng)
+            if node == "controller":
+                y["pitch"][0] = -0.0          # the sign of a zero is a byte too
+            payload = codec.encode(node, y, stamp)
+            frame = "wt7/" + topic.frame
+            assert payload == cdr.encode(topic.type, _message_by_hand(topic, y, stamp, frame)), (node, stamp)
+            kept.append((payload, bytes(payload)))
+    assert all(a == b for a, b in kept)      # later encodes leave earlier payloads alone
+
+
+def test_all_finite_sees_a_non_finite_value_of_any_topic(twin):
+    codec = twin.codec
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    for n in twin.wiring.node_names:
+        codec.encode(n, outputs[n], 0)
+    assert codec.all_finite()
+    bad = dict(outputs["rotor"], element_velocity=outputs["rotor"]["element_velocity"].copy())
+    bad["element_velocity"][-1] = np.inf
+    codec.encode("rotor", bad, 0)
+    assert not codec.all_finite()
+    codec.encode("rotor", outputs["rotor"], 0)
+    assert codec.all_finite()
+
+
+# -- CheckedInputs: the master's decoded inputs, checked once ------------------------------------
+def _payloads(twin, outputs=None) -> dict:
+    outputs = outputs or {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    return {twin.wiring.topic_of(n).name: twin.codec.encode(n, outputs[n], 0) for n in twin.wiring.node_names}
+
+
+def test_checked_inputs_pass_their_own_units_check_only(twin):
+    payloads = _payloads(twin)
+    checked = twin.codec.inputs("controller", payloads, checked=True)
+    assert isinstance(checked, CheckedInputs) and checked.checked_for is twin.units["controller"]
+    plain = twin.codec.inputs("controller", payloads)
+    assert type(plain) is dict and {k: v.tolist() for k, v in plain.items()} == \
+        {k: v.tolist() for k, v in checked.items()}
+    checked["generator_speed"] = np.array([np.nan])    # tampered after the check: its own unit trusts it,
+    twin.units["controller"].check_inputs(0, checked)
+    other = CheckedInputs(twin.units["tower"])          # but the mark is for one unit only
+    other.update(checked)
+    with pytest.raises(SimulationError, match="not finite"):
+        twin.units["controller"].check_inputs(0, other)
+
+
+def test_a_sum_that_overflows_is_left_to_the_units_check(twin):
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    outputs["rotor"] = dict(outputs["rotor"], root_force=np.full(3, 1e308))   # finite, sum is not
+    with np.errstate(over="ignore"):
+        u = twin.codec.inputs("tower", _payloads(twin, outputs), checked=True)
+    assert type(u) is dict and u["top_force"][0] == np.inf
+    with pytest.raises(SimulationError, match="top_force.*not finite"):
+        twin.units["tower"].do_step(0, twin.step_ns, u)
+
+
+# -- the bond audit of a scalar bond ------------------------------------------------------------
+def test_a_scalar_bond_audit_gives_the_bits_of_the_vector_formula():
+    rng = np.random.default_rng(3)
+    h = 0.01
+    scalar = BondAudit(Bond("s", ("a", "e"), ("b", "f")), h)
+    e_f = rng.normal(scale=[3e6, 1.3], size=(200, 2))
+    residual = flow = effort = 0.0
+    for k, (e, f) in enumerate(e_f):
+        scalar.update(np.array([e]), np.array([f]))
+        if k:   # the formula of the module docstring with numpy's one-entry dot products
+            e0, f0 = np.array([e_f[k - 1, 0]]), np.array([e_f[k - 1, 1]])
+            e1, f1 = np.array([e]), np.array([f])
+            residual += energy_residual(e0, e1, f0, f1, h)
+            flow += float(np.dot(e0, f0 + f1)) * h / 2.0
+            effort += float(np.dot(f0, e0 + e1)) * h / 2.0
+    assert (scalar.energy_residual, scalar.energy_flow_side, scalar.energy_effort_side) == (residual, flow, effort)

@@ -14,6 +14,9 @@ step (trapezoidal rule):
     P_flow_side   = e_k . (f_k + f_{k+1}) / 2       (effort held, own flow varying)
     P_effort_side = f_k . (e_k + e_{k+1}) / 2       (flow held, own effort varying)
     dE_k = |P_flow_side - P_effort_side| h = |e_k . (f_{k+1} - f_k) - f_k . (e_{k+1} - e_k)| h / 2
+
+A bond of one effort and one flow is audited in Python floats (the same products and sums as
+the one-entry dot products, so the same bits, without numpy's per-call cost).
 """
 
 from __future__ import annotations

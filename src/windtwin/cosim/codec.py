@@ -8,9 +8,13 @@ The layout of a twin message never changes during a run (the entry names are fix
 stamp and the float64 values do. So each topic's bytes are produced from a template: the
 message is encoded once by `windtwin.bag.cdr` (the one CDR encoder, padding zeroed), the
 byte offset of every value is found in that encoding, and each step only the stamp and the
-values are written (pre-built payload templates: no dicts, no per-entry Python). Decoding reads
-the float64 values at those offsets with numpy when the payload has the template's layout, and
-falls back to the full CDR decoder (entries looked up by name) when it does not.
+values are written (pre-built payload templates: no dicts, no per-entry Python). All the
+templates sit in one buffer placed so that every value is a slot of one float64 view of it:
+a port's values are written through a view of its slots, and one finiteness check over the
+value slots covers every topic (`all_finite`). Decoding views the payload after its header as
+float64 slots when it has the template's layout (a payload the codec made itself has it
+without a comparison) and takes each input as a slice, and falls back to the full CDR
+decoder (entries looked up by name) when it does not.
 """
 
 from __future__ import annotations

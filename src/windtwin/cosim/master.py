@@ -6,6 +6,11 @@ with those inputs held and publishes its outputs stamped k + 1. Who reads whom, 
 form the power bonds it audits, come from the twin's wiring table (`windtwin.cosim.wiring`).
 The master goes through the same topic codec as the ROS nodes, so its messages are the very
 bytes the distributed twin publishes; `windtwin simulate` records them to MCAP.
+
+Each step checks every output finite once (the codec's check over all the values it encoded,
+and the few ports no topic carries) before any unit reads them; the inputs it decodes from
+those payloads therefore reach the units as `CheckedInputs`, which their own `check_inputs`
+passes without a second look (a ROS node checks what it receives in full).
 """
 
 from __future__ import annotations
@@ -103,7 +108,7 @@ class Master:
             stamp = k * step_ns
             outputs = {n: units[n].outputs() for n in order}
             payloads = {topic: codec.encode(n, outputs[n], stamp) for n, topic in encode}
-            if not (codec.all_finite() and _all_finite(outputs, unencoded)):
+            if not (codec.all_finite() and _all_finite(outputs, unencoded)):  # the encoded values, the rest
                 bad = _first_nonfinite(outputs)
                 stopped = SimulationError(bad[0], bad[1], stamp, "output is not finite")
                 break
@@ -184,8 +189,10 @@ class _BondFeed:
 
 def _all_finite(outputs, ports) -> bool:
     """The output ports (node, port) no topic carries are all finite (the codec checks the
-    values it encoded, `TopicCodec.all_finite`)."""
-    return all(np.isfinite(outputs[n][p]).all() for n, p in ports)
+    values it encoded, `TopicCodec.all_finite`): one check over them all."""
+    if not ports:
+        return True
+    return bool(np.isfinite(np.concatenate([outputs[n][p] for n, p in ports], axis=None)).all())
 
 
 def _first_nonfinite(outputs: dict[str, dict[str, np.ndarray]]):

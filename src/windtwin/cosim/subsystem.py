@@ -14,7 +14,8 @@ output depends on directly). A unit declares its interface as data:
   evaluations without an algebraic loop.
 
 Two calls step it: `do_step(t_ns, h_ns, u)` advances the states with u held, `outputs()` gives
-y at the unit's present time. A continuous unit also gives `derivatives(t, x, u)` and
+y at the unit's present time. `do_step` checks its inputs (`check_inputs`) unless they come
+as `CheckedInputs`, which only the offline master's own path makes. A continuous unit also gives `derivatives(t, x, u)` and
 `output_at(t, x, u)`, so the same object serves the Jacobi master, the ROS nodes and the
 monolithic reference. Which output feeds which input is not a unit's business: the wiring
 table (`windtwin.cosim.wiring`) says it, once.
