@@ -77,8 +77,7 @@ class TopicLayout:
         self.value_offsets = self._find_offsets(probe_bytes)
         # static pieces between the stamp and the value runs (for a byte-exact join)
         self._static_check = self._static_regions()
-        self._matched = None
-        self._matched_slots = None
+        self._matched = (None, None)   # the last payload that matched, its slots (None: not viewed yet)
 
     # -- building the template ------------------------------------------------------------------
     def _joint_message(self, value) -> dict:
@@ -146,10 +145,12 @@ class TopicLayout:
     def slots(self, payload: bytes) -> np.ndarray | None:
         """The payload after its header as float64 slots (a read-only view: the value at byte
         offset o is slot (o - 4) // 8) when it has the template's layout, else None."""
-        if payload is self._matched:
-            if self._matched_slots is None:
-                self._matched_slots = self._view(payload)
-            return self._matched_slots
+        matched, slots = self._matched    # one attribute: read and replaced whole
+        if payload is matched:
+            if slots is None:
+                slots = self._view(payload)
+                self._matched = (payload, slots)
+            return slots
         if len(payload) != len(self.template):
             return None
         t = self.template
@@ -157,13 +158,13 @@ class TopicLayout:
             return None
         slots = self._view(payload)
         if type(payload) is bytes:      # immutable: the same object keeps matching
-            self._matched, self._matched_slots = payload, slots
+            self._matched = (payload, slots)
         return slots
 
     def made(self, payload: bytes) -> None:
         """`payload` was made from this template (the codec's own encoding): it matches without
         a comparison, its slots viewed when first read."""
-        self._matched, self._matched_slots = payload, None
+        self._matched = (payload, None)
 
     @staticmethod
     def _view(payload: bytes) -> np.ndarray:
