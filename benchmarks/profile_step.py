@@ -9,7 +9,11 @@ audits, the history). Times are the thread's CPU time (the machine is shared). E
 
 Both kernels (`WINDTWIN_KERNEL=numpy|numba`, `windtwin.aero.compiled`) are profiled in the same
 run, alternating, and each figure is the median over the rounds (the machine is shared).
-Run: .venv/bin/python benchmarks/profile_step.py [--steps N] [--rounds R]
+`--quasi-steady` runs the aero at its cheapest (`aero: {dynamic_inflow: off, inflow:
+rotor_effective}`), where the rest of the step shows most. `benchmarks/profile_step_ab.py`
+profiles two trees (main's and a branch's) in one session, alternating.
+Run: .venv/bin/python benchmarks/profile_step.py [--steps N] [--rounds R] [--kernels numpy,numba]
+[--quasi-steady]
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from windtwin.cosim.config import load_config
 from windtwin.cosim.master import Master
 from windtwin.cosim.plan import cached_plan
 
+QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}
 CLOCK = time.thread_time  # CPU time of this thread: the machine is shared, wall time is not ours
 AERO_STAGES = ("operating_point", "inflow", "residual", "stations_at_phi", "rotor_result")
 
@@ -70,10 +75,15 @@ def timer_cost() -> float:
     return max(0.0, (timed - (CLOCK() - t0)) / n)
 
 
-def profile(kernel: str, steps: int) -> dict[str, float]:
+def run_config(steps: int, quasi_steady: bool = False):
+    """The embedded default for `steps` steps at 100 Hz, with the quasi-steady aero if asked."""
+    return load_config(dict(QUASI_STEADY if quasi_steady else {}, duration_s=steps / 100.0))
+
+
+def profile(kernel: str, steps: int, quasi_steady: bool = False) -> dict[str, float]:
     """Microseconds per step of each part, for one run of `steps` steps with `kernel`."""
     os.environ["WINDTWIN_KERNEL"] = kernel
-    twin = cached_plan(load_config(duration_s=steps / 100.0)).twin()
+    twin = cached_plan(run_config(steps, quasi_steady)).twin()
     timers = Timers()
     for name, unit in twin.units.items():
         timers.wrap(unit, "do_step", f"unit {name}")
@@ -113,25 +123,28 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--kernels", default="numpy,numba")
+    parser.add_argument("--quasi-steady", action="store_true")
     args = parser.parse_args()
-    kernels = ("numpy", "numba")
+    kernels = tuple(args.kernels.split(","))
     runs = {k: [] for k in kernels}
     for _ in range(args.rounds):
         for k in kernels:
-            runs[k].append(profile(k, args.steps))
-    labels = list(runs["numpy"][0])
+            runs[k].append(profile(k, args.steps, args.quasi_steady))
+    labels = list(runs[kernels[0]][0])
     order = ["step (CPU)", "master bookkeeping", "codec encode", "codec inputs", "units' outputs()"]
     order += sorted(x for x in labels if x.startswith("unit "))
     order += sorted(x for x in labels if x.startswith("aero "))
-    print(f"offline step, embedded default, {args.steps} steps, median of {args.rounds} rounds "
+    aero = ", quasi-steady aero" if args.quasi_steady else ""
+    print(f"offline step, embedded default{aero}, {args.steps} steps, median of {args.rounds} rounds "
           f"(us of CPU time per step)")
-    print(f"{'':48s} {'numpy':>9s} {'numba':>9s}")
+    print(f"{'':48s} " + " ".join(f"{k:>9s}" for k in kernels))
     for label in order:
         values = [statistics.median(r[label] for r in runs[k]) for k in kernels]
         print(f"{label:48s} " + " ".join(f"{v:9.1f}" for v in values))
     walls = [statistics.median(r["step (CPU)"] for r in runs[k]) for k in kernels]
-    print(f"steps per CPU second: numpy {1e6 / walls[0]:.0f}, numba {1e6 / walls[1]:.0f} "
-          f"(real-time factor {1e4 / walls[0]:.1f} and {1e4 / walls[1]:.1f})")
+    print("steps per CPU second: " + ", ".join(f"{k} {1e6 / w:.0f} (real-time factor {1e4 / w:.1f})"
+                                               for k, w in zip(kernels, walls)))
 
 
 if __name__ == "__main__":
