@@ -8,19 +8,25 @@ The layout of a twin message never changes during a run (the entry names are fix
 stamp and the float64 values do. So each topic's bytes are produced from a template: the
 message is encoded once by `windtwin.bag.cdr` (the one CDR encoder, padding zeroed), the
 byte offset of every value is found in that encoding, and each step only the stamp and the
-values are written (pre-built payload templates: no dicts, no per-entry Python). Decoding reads
-the float64 values at those offsets with numpy when the payload has the template's layout, and
-falls back to the full CDR decoder (entries looked up by name) when it does not.
+values are written (pre-built payload templates: no dicts, no per-entry Python). All the
+templates sit in one buffer placed so that every value is a slot of one float64 view of it:
+a port's values are written through a view of its slots, and one finiteness check over the
+value slots covers every topic (`all_finite`). Decoding views the payload after its header as
+float64 slots when it has the template's layout (a payload the codec made itself has it
+without a comparison) and takes each input as a slice, and falls back to the full CDR
+decoder (entries looked up by name) when it does not.
 """
 
 from __future__ import annotations
 
+import math
 import struct
 from typing import Mapping
 
 import numpy as np
 
 from windtwin.bag import cdr
+from windtwin.cosim.subsystem import CheckedInputs
 from windtwin.cosim.wiring import CLOCK, JOINT_FIELDS, JOINT_STATE, VECTOR_AXES, Topic, Wiring
 
 _F8 = np.dtype("<f8")
@@ -71,7 +77,7 @@ class TopicLayout:
         self.value_offsets = self._find_offsets(probe_bytes)
         # static pieces between the stamp and the value runs (for a byte-exact join)
         self._static_check = self._static_regions()
-        self._matched = None
+        self._matched = (None, None)   # the last payload that matched, its slots (None: not viewed yet)
 
     # -- building the template ------------------------------------------------------------------
     def _joint_message(self, value) -> dict:
@@ -98,6 +104,8 @@ class TopicLayout:
                 raise RuntimeError(f"codec: cannot place value {k} of {self.topic.name} in its CDR template")
             offsets.append(at)
         offsets = np.array(offsets, dtype=np.int64)
+        if np.any((offsets - STAMP_OFFSET) % 8 != 0):   # CDR aligns a float64 to 8 after the header
+            raise RuntimeError(f"codec: a value of {self.topic.name} is not 8-aligned in its CDR template")
         self.field_start: dict[str, int] = {}  # field or axis -> byte offset of its first value
         if self.type == JOINT_STATE:
             n = len(self.names)
@@ -132,27 +140,46 @@ class TopicLayout:
         """The payload has this template's layout (same length and static bytes). The last
         payload that matched is remembered, so the several inputs read from one message
         compare it once."""
-        if payload is self._matched:
-            return True
+        return self.slots(payload) is not None
+
+    def slots(self, payload: bytes) -> np.ndarray | None:
+        """The payload after its header as float64 slots (a read-only view: the value at byte
+        offset o is slot (o - 4) // 8) when it has the template's layout, else None."""
+        matched, slots = self._matched    # one attribute: read and replaced whole
+        if payload is matched:
+            if slots is None:
+                slots = self._view(payload)
+                self._matched = (payload, slots)
+            return slots
         if len(payload) != len(self.template):
-            return False
+            return None
         t = self.template
-        if all(payload[a:b] == t[a:b] for a, b in self._static_check):
-            if type(payload) is bytes:      # immutable: the same object keeps matching
-                self._matched = payload
-            return True
-        return False
+        if not all(payload[a:b] == t[a:b] for a, b in self._static_check):
+            return None
+        slots = self._view(payload)
+        if type(payload) is bytes:      # immutable: the same object keeps matching
+            self._matched = (payload, slots)
+        return slots
+
+    def made(self, payload: bytes) -> None:
+        """`payload` was made from this template (the codec's own encoding): it matches without
+        a comparison, its slots viewed when first read."""
+        self._matched = (payload, None)
+
+    @staticmethod
+    def _view(payload: bytes) -> np.ndarray:
+        return np.frombuffer(payload, dtype=_F8, count=(len(payload) - STAMP_OFFSET) // 8, offset=STAMP_OFFSET)
 
 
 class _Encoder:
-    """One node's pre-built payload: the template's bytes (a buffer reused at every encode),
-    the values in slot order and their bytes, the port pieces and the byte runs."""
+    """One node's payload, written in place: its bytes (a span of the codec's buffer of every
+    template), where its stamp goes, a float64 view of the value slots of each port it carries
+    and the indices of all its value slots in the buffer's float64 slots."""
 
-    def __init__(self, template: bytes, pieces: list, total: int, runs: list):
-        self.buffer = bytearray(template)
-        self.values = np.zeros(total, dtype=_F8)
-        self.raw = memoryview(self.values).cast("B")
-        self.pieces, self.runs = pieces, runs
+    def __init__(self, layout: TopicLayout, span: memoryview, stamp_at: int, pieces: list,
+                 value_slots: np.ndarray):
+        self.layout, self.span, self.stamp_at = layout, span, stamp_at
+        self.pieces, self.value_slots = pieces, value_slots
 
 
 class TopicCodec:
@@ -169,17 +196,41 @@ class TopicCodec:
         self.dims = dict(dims)
         self.namespace = namespace
         self.layouts = {t.name: TopicLayout(t, dims, namespace) for t in wiring.topics}
-        self._encoders = {node: self._encoder(node) for node in wiring.node_names}
+        self._encoders = self._place_templates()
         self._decoders = {node: self._decoder(node, unit) for node, unit in (units or {}).items()}
 
     # -- encoding ---------------------------------------------------------------------------
-    def _encoder(self, node: str):
+    def _place_templates(self) -> dict[str, _Encoder]:
+        """Every node's template in one buffer, each starting 4 bytes before an 8-byte boundary,
+        so that all values (8-aligned after the 4-byte header) are slots of one float64 view
+        of it: a port's values are written through a view, and one finiteness check over the
+        value slots covers every topic (`all_finite`)."""
+        starts, end = {}, 0
+        for node in self.wiring.node_names:
+            start = end + (4 - end) % 8
+            starts[node] = start
+            end = start + len(self.layouts[self.wiring.topic_of(node).name].template)
+        buffer = np.zeros(end + (-end) % 8, dtype=np.uint8)
+        self._buffer, self._slots = memoryview(buffer), buffer.view(_F8)
+        encoders = {}
+        for node, start in starts.items():
+            template, pieces, offsets = self._encoder_plan(node)
+            buffer[start:start + len(template)] = np.frombuffer(template, dtype=np.uint8)
+            slots = (start + offsets) // 8
+            views = [(port, self._slots[slots[lo]:slots[lo] + hi - lo]) for port, lo, hi in pieces]
+            encoders[node] = _Encoder(self.layouts[self.wiring.topic_of(node).name],
+                                      self._buffer[start:start + len(template)], start + STAMP_OFFSET, views, slots)
+        self._value_slots = np.concatenate([e.value_slots for e in encoders.values()])
+        return encoders
+
+    def _encoder_plan(self, node: str):
+        """(template, port pieces (port, first value slot, slot end), byte offset of every value
+        slot) of the topic `node` publishes; a port's slots are contiguous bytes."""
         topic = self.wiring.topic_of(node)
         layout = self.layouts[topic.name]
         pieces = []  # (port, first value slot, entries count)
         if topic.type == JOINT_STATE:
             n = len(layout.names)
-            total = len(layout.fields) * n
             start = 0
             for g, names in zip(topic.entries, layout.group_names):
                 for fi, f in enumerate(layout.fields):
@@ -188,42 +239,35 @@ class TopicCodec:
                         pieces.append((port, fi * n + start, len(names)))
                 start += len(names)
         else:
-            total = 3
             for i, axis in enumerate(VECTOR_AXES):
                 if axis in topic.axes:
                     pieces.append((topic.axes[axis], i, 1))
-        offsets = layout.value_offsets
-        # contiguous runs of value slots, to write with one slice each: (byte offset, first
-        # byte, end byte) of the run in the values' bytes
-        runs = []
-        begin = 0
-        for k in range(1, total + 1):
-            if k == total or offsets[k] != offsets[k - 1] + 8:
-                runs.append((int(offsets[begin]), 8 * begin, 8 * k))
-                begin = k
-        return _Encoder(layout.template, [(port, at, at + count) for port, at, count in pieces], total, runs)
+        return layout.template, [(port, at, at + count) for port, at, count in pieces], layout.value_offsets
 
     def encoded_ports(self, node: str) -> set[str]:
         """The output ports of `node` its topic carries."""
-        return {port for port, _, _ in self._encoders[node].pieces}
+        return {port for port, _ in self._encoders[node].pieces}
 
     def encode(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> bytes:
-        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns. The values are
-        written into the node's template buffer, kept from call to call (`last_values`)."""
+        """CDR bytes of the topic `node` publishes for its outputs at stamp_ns. The stamp and the
+        values are written into the node's template in place, kept from call to call
+        (`last_values`); the bytes returned are a copy."""
         enc = self._encoders[node]
-        values = enc.values
-        for port, lo, hi in enc.pieces:
+        for port, view in enc.pieces:
             value = outputs[port]
-            values[lo:hi] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
-        buf, raw = enc.buffer, enc.raw
-        _STAMP.pack_into(buf, STAMP_OFFSET, *split_stamp(stamp_ns))
-        for offset, lo, hi in enc.runs:
-            buf[offset:offset + hi - lo] = raw[lo:hi]
-        return bytes(buf)
+            view[...] = value.ravel() if type(value) is np.ndarray else np.ravel(value)
+        _STAMP.pack_into(self._buffer, enc.stamp_at, *split_stamp(stamp_ns))
+        payload = bytes(enc.span)
+        enc.layout.made(payload)
+        return payload
 
     def last_values(self, node: str) -> np.ndarray:
-        """The float64 values of the last payload `encode` made for `node` (a view, slot order)."""
-        return self._encoders[node].values
+        """The float64 values of the last payload `encode` made for `node` (a copy, slot order)."""
+        return self._slots[self._encoders[node].value_slots]
+
+    def all_finite(self) -> bool:
+        """The values of the last payload of every topic are all finite (one check of them all)."""
+        return bool(np.isfinite(self._slots[self._value_slots]).all())
 
     def message(self, node: str, outputs: Mapping[str, np.ndarray], stamp_ns: int) -> dict:
         """The same message as a dict (for tools and tests)."""
@@ -232,39 +276,53 @@ class TopicCodec:
 
     # -- decoding ---------------------------------------------------------------------------
     def _decoder(self, node: str, unit):
-        plan = []  # (input port, topic, kind, offsets or (names, field), reduce, size)
+        """(input port, topic, its layout, field, first slot, slot end, entry names, reduce) per input of
+        `node`: where its values are in the payload's float64 slots (`TopicLayout.slots`)."""
+        plan = []
         for port in unit.input_ports:
             c = self.wiring.input_source(node, port.name)
             topic = self.wiring.topic_of(c.source[0])
             layout = self.layouts[topic.name]
-            places = topic.port_fields().get(c.source[1])
-            group, fld = places[0]
+            group, fld = topic.port_fields()[c.source[1]][0]
             if group is None:
-                first = layout.field_start[fld]
-                names = None
-                count = 1
+                first, names, count = layout.field_start[fld], None, 1
             else:
                 gi = topic.entries.index(group)
                 before = sum(len(n) for n in layout.group_names[:gi])
                 names = layout.group_names[gi]
-                first = layout.field_start[fld] + 8 * before
-                count = len(names)
+                first, count = layout.field_start[fld] + 8 * before, len(names)
             take = count if (c.reduce == "sum" or port.size == count) else 1
-            plan.append((port.name, topic.name, fld, first, take, names, c.reduce))
-        return plan
+            slot = (first - STAMP_OFFSET) // 8
+            plan.append((port.name, topic.name, layout, fld, slot, slot + take, names, c.reduce))
+        sized = all(p.size == (1 if reduce == "sum" else hi - lo)
+                    for (_, _, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
+        return plan, unit if sized else None
 
-    def inputs(self, node: str, payloads: Mapping[str, bytes]) -> dict[str, np.ndarray]:
-        """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads."""
-        u = {}
+    def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False) -> dict[str, np.ndarray]:
+        """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads: each
+        a new float64 array.
+
+        checked=True: the caller vouches that the payloads are this codec's own encodings of
+        values it found finite (`all_finite`; the offline master does). The inputs then come
+        back as `CheckedInputs`, which the unit's `check_inputs` passes at once; a sum that
+        overflowed to infinity, or an input whose size is not its port's, leaves them a plain
+        dict, which the unit checks as usual.
+        """
+        plan, unit = self._decoders[node]
+        u = CheckedInputs(unit) if checked and unit is not None else {}
         fallback: dict[str, dict] = {}
-        for port, topic, fld, first, take, names, reduce in self._decoders[node]:
+        for port, topic, layout, fld, lo, hi, names, reduce in plan:
             payload = payloads[topic]
-            layout = self.layouts[topic]
-            if layout.matches(payload):
-                values = np.frombuffer(payload, dtype=_F8, count=take, offset=first).astype(float)
+            slots = layout.slots(payload)
+            values = slots[lo:hi] if slots is not None else self._by_name(topic, payload, fld, names, hi - lo,
+                                                                           fallback)
+            if reduce == "sum":
+                total = float(np.add.reduce(values))   # np.sum without its wrapper
+                u[port] = np.array([total])
+                if not math.isfinite(total) and type(u) is CheckedInputs:
+                    u = dict(u)
             else:
-                values = self._by_name(topic, payload, fld, names, take, fallback)
-            u[port] = np.array([float(np.sum(values))]) if reduce == "sum" else values
+                u[port] = values.copy()
         return u
 
     def _by_name(self, topic: str, payload: bytes, fld: str, names, take: int, cache: dict) -> np.ndarray:

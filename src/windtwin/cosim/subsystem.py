@@ -14,7 +14,8 @@ output depends on directly). A unit declares its interface as data:
   evaluations without an algebraic loop.
 
 Two calls step it: `do_step(t_ns, h_ns, u)` advances the states with u held, `outputs()` gives
-y at the unit's present time. A continuous unit also gives `derivatives(t, x, u)` and
+y at the unit's present time. `do_step` checks its inputs (`check_inputs`) unless they come
+as `CheckedInputs`, which only the offline master's own path makes. A continuous unit also gives `derivatives(t, x, u)` and
 `output_at(t, x, u)`, so the same object serves the Jacobi master, the ROS nodes and the
 monolithic reference. Which output feeds which input is not a unit's business: the wiring
 table (`windtwin.cosim.wiring`) says it, once.
@@ -63,6 +64,22 @@ class Port:
 
 
 Values = Mapping[str, np.ndarray]
+
+
+class CheckedInputs(dict):
+    """Inputs already checked for the unit `checked_for`: every input port present, each a
+    float64 array of its port's size, all finite. Its `check_inputs` passes them at once.
+
+    Only the topic codec makes them (`TopicCodec.inputs(..., checked=True)`), for the offline
+    master, which has checked every output finite before it decodes the next inputs from
+    them; inputs from anywhere else (a ROS message, a caller's dict) are checked in full.
+    """
+
+    __slots__ = ("checked_for",)
+
+    def __init__(self, checked_for: "Subsystem"):
+        super().__init__()
+        self.checked_for = checked_for
 
 
 class Subsystem(ABC):
@@ -130,6 +147,8 @@ class Subsystem(ABC):
 
     def check_inputs(self, t_ns: int, u: Values) -> None:
         """Raise SimulationError naming the port when an input is missing or not finite."""
+        if type(u) is CheckedInputs and u.checked_for is self:
+            return
         ports = self.input_ports
         try:
             values = [u[port.name] for port in ports]
