@@ -10,12 +10,13 @@ DDS signals "data available" only when a reader goes from nothing unread to some
 rclpy's EventsExecutor misses that signal for what arrives before the node is added to it, so a
 latched digest taken in that moment would stay unread, and nothing after it signalled (seen
 here: a farm in one process never completed its barrier). Its start barrier waits for the
-digests of all nodes of its turbine. When they differ, a node waits until every node's digest
-has come (or its start-up timeout has passed), so that the verdict does not depend on the order
-they came in, then `LINGER_S` more (still repeating its own, so that every other node sees the
-difference too, even where the odd node would refuse first), then refuses with the line every
-node gives alike: the odd node(s) (those outside the most common digest; a tie goes to the
-smaller digest) and both digests; it exits with status 2.
+digests of all nodes of its turbine. Each node also says how many digests it has seen. When
+they differ, a node waits until every node's digest has come and every node says it has seen
+all of them (or its start-up timeout has passed), so that the verdict does not depend on the
+order they came in and no node is left waiting for the digest of one that has gone; then it
+waits `LINGER_S` more (still repeating its own), then refuses with the line every node gives
+alike: the odd node(s) (those outside the most common digest; a tie goes to the smaller
+digest) and both digests; it exits with status 2.
 
 The topic is not a twin coupling topic: it is not recorded and the bags stay as they were.
 """
@@ -28,6 +29,7 @@ from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY
 
 PLAN_TOPIC = "twin/plan"
 DIGEST_KEY = "plan_digest"
+SEEN_KEY = "digests_seen"
 REPEAT_S = 0.5
 READER_DEPTH = 100
 LINGER_S = 4 * REPEAT_S
@@ -49,7 +51,6 @@ class PlanConsensus:
     """One node's part: publish its digest, collect the others' (by node name, `_drive` stripped)."""
 
     def __init__(self, node, digest: str, roles: tuple[str, ...]):
-        from windtwin.cosim.diagnostics import OK, diagnostics_payload, status
         from windtwin_ros.qos import message_class
 
         from rclpy.clock import Clock, ClockType
@@ -57,24 +58,45 @@ class PlanConsensus:
         self.digest = digest
         self.ns = node.get_namespace().rstrip("/")
         self.expected = {f"{self.ns}/{role}" for role in roles}
-        own = node.get_fully_qualified_name()
-        self.seen: dict[str, str] = {own.removesuffix("_drive"): digest}
+        self.own = node.get_fully_qualified_name()
+        self.seen: dict[str, str] = {self.own.removesuffix("_drive"): digest}
+        self.counts: dict[str, int] = {}  # node -> how many digests it says it has seen
         self.pub = node.create_publisher(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, plan_qos())
         self.sub = node.create_subscription(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, self._on_digests,
                                             plan_qos(READER_DEPTH), raw=True)
-        payload = diagnostics_payload(0, [status(own, OK, "configuration", {DIGEST_KEY: digest})])
-        self.pub.publish(payload)
-        self.timer = node.create_timer(REPEAT_S, lambda: self.pub.publish(payload),
+        self._announce()
+        self.timer = node.create_timer(REPEAT_S, lambda: self.pub.publish(self.payload),
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _announce(self) -> None:
+        """Publish this node's digest with the number of digests it has seen so far."""
+        from windtwin.cosim.diagnostics import OK, diagnostics_payload, status
+
+        values = {DIGEST_KEY: self.digest, SEEN_KEY: str(len(self.seen))}
+        self.payload = diagnostics_payload(0, [status(self.own, OK, "configuration", values)])
+        self.pub.publish(self.payload)
 
     def _on_digests(self, payload: bytes) -> None:
         from windtwin.bag.cdr import decode
         from windtwin.cosim.diagnostics import read_statuses
 
+        before = len(self.seen)
         for entry in read_statuses(decode(DIAGNOSTIC_ARRAY, payload)):
             digest = entry["values"].get(DIGEST_KEY)
             if digest:
-                self.seen[entry["name"].removesuffix("_drive")] = str(digest)
+                name = entry["name"].removesuffix("_drive")
+                self.seen[name] = str(digest)
+                self.counts[name] = max(self.counts.get(name, 0), int(entry["values"].get(SEEN_KEY, "0") or 0))
+        if len(self.seen) != before:
+            self._announce()
+
+    def settled(self) -> bool:
+        """Every node's digest is here and every node says it has seen all of them: a node
+        that refuses now leaves no other node waiting for its digest."""
+        if self.missing():
+            return False
+        others = self.expected - {self.own.removesuffix("_drive")}
+        return all(self.counts.get(name, 0) >= len(self.expected) for name in others)
 
     def poll(self) -> None:
         """Take the digests the subscription holds unread (rclpy's executors take them the same way)."""

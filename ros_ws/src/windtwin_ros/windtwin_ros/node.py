@@ -237,10 +237,11 @@ class LockstepNode(Node):
         self._try_step()
 
     def _disagreeing(self) -> bool:
-        """True while the turbine's configuration digests differ. The refusal waits for every
-        node's digest (or the start-up timeout), so that every node names the same odd one out
-        whatever order the digests came in, then LINGER_S more while this node keeps repeating
-        its own digest for the others; then the node exits with the refusal line."""
+        """True while the turbine's configuration digests differ. The refusal waits until every
+        node has every digest (`PlanConsensus.settled`, or the start-up timeout), so that every
+        node names the same odd one out whatever order the digests came in and none is left
+        waiting for a digest, then LINGER_S more while this node keeps repeating its own; then
+        the node exits with the refusal line."""
         from windtwin_ros.consensus import LINGER_S
 
         refusal = self.consensus.disagreement()
@@ -248,7 +249,7 @@ class LockstepNode(Node):
             return False
         now = time.perf_counter()
         timed_out = 0 < self.startup_timeout_s < now - self.created
-        if self.consensus.missing() and not timed_out:
+        if not self.consensus.settled() and not timed_out:
             return True
         self._refused_at = self._refused_at or now
         if now - self._refused_at > LINGER_S:
