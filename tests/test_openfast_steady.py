@@ -27,19 +27,24 @@ from windtwin.cosim.config import load_config
 from windtwin.cosim.runs import simulate
 
 REFERENCE = Path(__file__).parent / "data" / "openfast_nrel5mw" / "steady_8_baseline_vs.tsv"
+REFERENCE_UA0 = REFERENCE.with_name("steady_8_baseline_vs_ua0.tsv")   # the same deck with UA_Mod 0 (SOURCE.md)
 WINDOW_S = 60.0          # means from 60 s on, as SOURCE.md's figures
 pytestmark = pytest.mark.skipif(not REFERENCE.is_file(), reason="OpenFAST reference runs not in tests/data")
 
 
-@pytest.fixture(scope="module")
-def openfast() -> dict:
-    names = REFERENCE.read_text().splitlines()[0].split("\t")
-    data = np.loadtxt(REFERENCE, skiprows=2)
+def openfast_means(path: Path) -> dict:
+    names = path.read_text().splitlines()[0].split("\t")
+    data = np.loadtxt(path, skiprows=2)
     column = {name.strip(): data[:, i] for i, name in enumerate(names)}
     keep = column["Time"] >= WINDOW_S
     return {"rpm": float(column["RotSpeed"][keep].mean()),
             "power_w": 1e3 * float(column["GenPwr"][keep].mean()),
             "shaft_torque_nm": 1e3 * float(column["RotTorq"][keep].mean())}
+
+
+@pytest.fixture(scope="module")
+def openfast() -> dict:
+    return openfast_means(REFERENCE)
 
 
 @pytest.fixture(scope="module")
@@ -86,3 +91,14 @@ def test_steady_power_and_speed_within_the_honest_bounds(openfast, twin):
 def test_steady_power_and_speed_within_the_issue_s_targets(openfast, twin):
     assert abs(relative(twin["power_w"], openfast["power_w"])) < 0.03
     assert abs(relative(twin["rpm"], openfast["rpm"])) < 0.01
+
+
+@pytest.mark.slow
+def test_steady_power_and_speed_within_the_issue_s_targets_of_openfast_without_unsteady_airfoils(twin):
+    """Against the same deck run with UA_Mod 0 (tests/data/openfast_nrel5mw/SOURCE.md: AeroDyn's
+    Beddoes-Leishman model with these airfoil files takes 5.6 % off the steady torque, which is
+    the gap above): the issue's targets hold, power within 3 %, rotor speed within 1 %."""
+    theirs = openfast_means(REFERENCE_UA0)
+    assert theirs["rpm"] == pytest.approx(9.120, abs=2e-3)          # SOURCE.md's figures
+    assert abs(relative(twin["power_w"], theirs["power_w"])) < 0.03
+    assert abs(relative(twin["rpm"], theirs["rpm"])) < 0.01
