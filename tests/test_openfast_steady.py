@@ -9,10 +9,11 @@ from its trimmed start with the `static` controller (the same torque law, pitch 
 Issue 10 asks for the power within 3 % and the rotor speed within 1 %. The twin is +6.5 % and
 +2.1 %: its aerodynamic torque at OpenFAST's own operating point (8 m/s, 8.955 rpm, pitch 0)
 is 6.5 % above OpenFAST's shaft torque (RotTorq, which in the mean equals the aerodynamic
-torque), and under the K omega^2 law that excess settles the rotor faster (docs/aero.md,
-"Against OpenFAST", for what was checked: the airfoil tables, their interpolation, tip and
-hub losses, the drag terms of the induction, tilt and precone skew, the tower; none closes
-it). The tests below assert the honest bounds, and the issue's targets as strict expected
+torque), and under the K omega^2 law that excess settles the rotor faster. The cause, measured
+with OpenFAST built here (tests/data/openfast_nrel5mw/SOURCE.md): the deck's unsteady airfoil
+model (UA_Mod 3) takes 5.6 % off the steady torque; with UA_Mod 0 OpenFAST's torque is the
+twin's within 0.8 %, and the issue's targets hold against that run (the last test). Against the
+deck as it is, the tests assert the honest bounds and the issue's targets as strict expected
 failures, so that closing the gap shows up as a failing XPASS to be turned into a plain test.
 """
 
