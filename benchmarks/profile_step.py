@@ -84,6 +84,8 @@ def profile(kernel: str, steps: int) -> dict[str, float]:
     for stage in AERO_STAGES:
         timers.wrap(aero.bem.kernel, stage, f"aero {stage}")
     timers.wrap(aero.solver, "_warm", "aero warm loop")
+    for obj, name, label in _aero_parts(aero):
+        timers.wrap(obj, name, label)
     cpu0 = CLOCK()
     result = Master(twin).run(twin.n_steps, keep_history=False)
     cpu = CLOCK() - cpu0
@@ -93,12 +95,28 @@ def profile(kernel: str, steps: int) -> dict[str, float]:
     # nested timers: the stencil loop holds most residual calls, the aero unit all its stages
     us["aero warm loop"] -= us.get("aero residual", 0.0) * _share_in_loop(aero)
     aero_stages = sum(us[f"aero {s}"] for s in AERO_STAGES) + us["aero warm loop"]
+    aero_stages += sum(us.get(label, 0.0) for _, _, label in _aero_parts(aero))
     us["aero rest (unit, warm solver outside the loop)"] = us["unit aero"] - aero_stages
     del us["unit aero"]
     timed = sum(us.values())
     us["step (CPU)"] = 1e6 * (cpu - per_call * sum(timers.calls.values())) / n   # the timers' own cost off
     us["master bookkeeping"] = us["step (CPU)"] - timed
     return us
+
+
+def _aero_parts(aero):
+    """(object, method, label) of the aero unit's parts outside the BEM kernel: the unit's
+    input check, the station wind (shear, tower potential), the warm solver's bookkeeping and
+    Oye's dynamic inflow, and the outputs' packing."""
+    parts = [(aero, "check_inputs", "aero unit check_inputs"),
+             (aero.station_inflow, "wind", "aero station wind (shear, tower)"),
+             (aero, "_pack", "aero unit _pack"),
+             (aero.solver, "_remember", "aero warm _remember (predictor gains)"),
+             (aero.bem.kernel, "stations_at_induction", "aero stations_at_induction")]
+    oye = aero.dynamics.inflow
+    if oye is not None:
+        parts += [(oye, name, f"aero oye {name}") for name in ("quasi_steady", "time_constant", "step", "factors", "reset")]
+    return parts
 
 
 def _share_in_loop(aero) -> float:

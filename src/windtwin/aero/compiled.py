@@ -19,9 +19,9 @@ process: the ROS twin's nodes load it instead of compiling it each.
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,108 +41,80 @@ def kernel_choice() -> str:
     return value
 
 
-_compiled = None
+_jitted = None
 
 
 def load():
-    """The compiled residual, built (or loaded from the cache) on first use; None without numba."""
-    global _compiled
-    if _compiled is None:
+    """The compiled functions (the module `aero.jitted`, built or loaded from the cache on
+    first use), or None without numba."""
+    global _jitted
+    if _jitted is None:
         os.environ.setdefault("NUMBA_CACHE_DIR", str(CACHE_DIR))
         try:
             import numba
         except ImportError:
-            _compiled = False
+            _jitted = False
             return None
         if not numba.config.CACHE_DIR:      # numba imported before us, without NUMBA_CACHE_DIR
             numba.config.CACHE_DIR = str(CACHE_DIR)
-        _compiled = numba.njit(cache=True, error_model="numpy", nogil=True)(_residual_2d)
-    return _compiled or None
+        from windtwin.aero import jitted
 
-
-def _residual_2d(phi, vx, vy, theta, sig4, sig4x, offset, ntip, nhub, segment, use_segment,
-                 ext0, inv_h, bucket_segment, bucket_next, ext_start, seg_cl, seg_dcl, seg_cd, seg_dcd,
-                 tip_loss, hub_loss, loss_scale, momentum_limit):
-    """R and the kernel terms on a (rows, cols) grid; every argument is 2-D with each of its
-    dimensions either the grid's or 1 (broadcast). Returns the terms R, s, c, cl, cd, cn, ct,
-    F, k, k' cos phi, 1 / (1 - a), Buhl's a stacked (12, rows, cols) (one array to hand back
-    to Python, not twelve), the segment index and whether any k > momentum_limit."""
-    rows, cols = phi.shape
-    shapes = (vx.shape, vy.shape, theta.shape, sig4.shape, sig4x.shape, offset.shape, ntip.shape,
-              nhub.shape, segment.shape)
-    for shape in shapes:
-        if (shape[0] != 1 and shape[0] != rows) or (shape[1] != 1 and shape[1] != cols):
-            raise ValueError("an argument does not broadcast to phi's shape")
-    terms = np.empty((12, rows, cols))     # R, s, c, cl, cd, cn, ct, F, k, kp, 1/(1-a), a_buhl
-    seg_ = np.empty((rows, cols), dtype=np.intp)
-    any_big = False
-    for i in range(rows):
-        for j in range(cols):
-            p = phi[i, j]
-            alpha = p - theta[i if theta.shape[0] > 1 else 0, j if theta.shape[1] > 1 else 0]
-            if use_segment:
-                jj = segment[i if segment.shape[0] > 1 else 0, j if segment.shape[1] > 1 else 0]
-            else:
-                b = int((alpha - ext0) * inv_h)
-                jj = bucket_segment[b]
-                if alpha >= bucket_next[b]:
-                    jj += 1
-            flat = jj + offset[i if offset.shape[0] > 1 else 0, j if offset.shape[1] > 1 else 0]
-            d = alpha - ext_start[jj]
-            cl = seg_dcl[flat] * d + seg_cl[flat]
-            cd = seg_dcd[flat] * d + seg_cd[flat]
-            s = math.sin(p)
-            c = math.cos(p)
-            cn = cl * c + cd * s
-            ct = cl * s - cd * c
-            abs_s = abs(s)
-            F = 1.0
-            n_loss = 0
-            if tip_loss:
-                F = math.acos(math.exp(ntip[i if ntip.shape[0] > 1 else 0, j if ntip.shape[1] > 1 else 0] / abs_s))
-                n_loss = 1
-            if hub_loss:
-                f = math.acos(math.exp(nhub[i if nhub.shape[0] > 1 else 0, j if nhub.shape[1] > 1 else 0] / abs_s))
-                F = f if n_loss == 0 else F * f
-                n_loss += 1
-            if n_loss > 0:
-                F *= loss_scale
-                if F < 1e-300:
-                    F = 1e-300
-            Fs = F * s
-            k = cn / (Fs * abs_s) * sig4[i if sig4.shape[0] > 1 else 0, j if sig4.shape[1] > 1 else 0]
-            kp = ct / Fs * sig4x[i if sig4x.shape[0] > 1 else 0, j if sig4x.shape[1] > 1 else 0]
-            # Buhl's relation, evaluated everywhere as the numpy path does (buhl_induction)
-            two_fk = F * k * 2.0
-            g1 = two_fk + F - 10.0 / 9.0
-            g2 = two_fk - (4.0 / 3.0 - F) * F
-            if g2 < 0.0:
-                g2 = 0.0
-            sq = math.sqrt(g2)
-            den = g1 + sq
-            a_buhl = (two_fk - 4.0 / 9.0) / den
-            if abs(den) <= 1e-9:
-                a_buhl = (g1 - sq) / (2 * F * k - (25.0 / 9.0 - 2 * F))
-            if k > momentum_limit:
-                any_big = True
-                one_m_a = 1.0 - a_buhl
-                if one_m_a < 1e-300:
-                    one_m_a = 1e-300
-                inv1ma = 1.0 / one_m_a
-            else:
-                inv1ma = 1.0 + k
-            vyv = vy[i if vy.shape[0] > 1 else 0, j if vy.shape[1] > 1 else 0]
-            vxv = vx[i if vx.shape[0] > 1 else 0, j if vx.shape[1] > 1 else 0]
-            terms[0, i, j] = vyv * s * inv1ma - vxv * (c - kp)
-            terms[1, i, j], terms[2, i, j], terms[3, i, j], terms[4, i, j] = s, c, cl, cd
-            terms[5, i, j], terms[6, i, j], terms[7, i, j], terms[8, i, j] = cn, ct, F, k
-            terms[9, i, j], terms[10, i, j], terms[11, i, j] = kp, inv1ma, a_buhl
-            seg_[i, j] = jj
-    return terms, seg_, any_big
+        _jitted = jitted
+    return _jitted or None
 
 
 def as_2d(x: np.ndarray) -> np.ndarray:
-    """x as a 2-D array for `_residual_2d`: a scalar (1, 1), a row (1, n)."""
+    """x as a 2-D array for `jitted.residual_2d`: a scalar (1, 1), a row (1, n)."""
     if x.ndim == 2:
         return x
     return x.reshape((1, -1)) if x.ndim == 1 else x.reshape((1, 1))
+
+
+class PolarTables(NamedTuple):
+    """A `StationPolars`' segment tables as the compiled functions take them."""
+
+    ext_grid: np.ndarray        # the grid repeated over three periods (segment starts and ends)
+    inv_h: float                # 1 / bucket width
+    bucket_segment: np.ndarray
+    bucket_next: np.ndarray
+    polar: np.ndarray           # (4, N): cl, dcl/dalpha, cd, dcd/dalpha per flat segment
+
+
+def polar_tables(polars) -> PolarTables | None:
+    """The tables of `polars`, or None when they have no bucket table (binary-search lookup) or
+    several Reynolds-number tables (re-blended every call): those stay on the numpy path."""
+    if polars._bucket_segment is None or polars.multi_re:
+        return None
+    table = np.stack([polars._seg_cl, polars._seg_dcl, polars._seg_cd, polars._seg_dcd])
+    return PolarTables(polars._ext_grid, float(polars._inv_h), polars._bucket_segment, polars._bucket_next, table)
+
+
+class RotorTables(NamedTuple):
+    """A rotor's constants packed for `jitted.aero_step` (row names in `aero.jitted`)."""
+
+    station: np.ndarray         # (7, M)
+    offset: np.ndarray          # (M,) polar segment-table offsets
+    rotor: np.ndarray           # (21,) scalars
+    span: np.ndarray            # (4, S)
+    quad: np.ndarray            # (4, S, E)
+
+
+def rotor_tables(kernel, oye) -> RotorTables:
+    """The constants of `kernel` (a `StationKernel`) and `oye` (an `OyeInflow`, or None)."""
+    from windtwin.aero import cold, dynamic_inflow as di, kernel as k
+
+    rotor = kernel.rotor
+    station = np.stack([kernel.sig4, kernel._sig4x, kernel.ntip, kernel.nhub, kernel.twist, kernel.chord,
+                        kernel._vy_r])
+    n_loss = int(kernel.tip_loss) + int(kernel.hub_loss)
+    scalars = [kernel.tip_loss, kernel.hub_loss, (2.0 / np.pi) ** n_loss, k.MOMENTUM_LIMIT, k.ZERO_VELOCITY,
+               cold.PHI_EPS, rotor.tilt, rotor.cone, kernel._vx_gain, rotor.r_disk, rotor.area,
+               oye.k if oye else 0.0, oye.radius if oye else 0.0, di.A_DISK_MAX, di.U_DISK_MIN, di.TAU1_MAX,
+               di.V_MIN, *di.A_BOUNDS, *di.AP_BOUNDS]
+    S = rotor.n_stations
+    ones = np.ones(S)
+    span = np.stack([rotor._disc_weights, oye.tau2_ratio if oye else ones, oye._gain if oye else ones,
+                     oye.disc_weights if oye else ones])
+    quad = np.stack([rotor._elem_to_station, rotor._w_elem_t, rotor._w_torque, rotor._station_to_elem.T])
+    return RotorTables(station, kernel.offset.astype(np.intp), np.array(scalars, float), span,
+                       np.ascontiguousarray(quad))

@@ -268,15 +268,14 @@ class StationKernel:
         self._compiled = self._compiled_residual() if self.implementation == "numba" else None
 
     def _compiled_residual(self):
-        """The compiled residual bound to this rotor's polar tables (`aero.compiled`), or None
-        when the polars have no bucket table (their binary-search lookup stays in numpy)."""
-        p = self.polars
-        if p._bucket_segment is None:
+        """The compiled residual bound to this rotor's polar tables (`aero.jitted`), or None
+        when the polars stay on the numpy path (`compiled.polar_tables`)."""
+        tables = compiled.polar_tables(self.polars)
+        if tables is None:
             return None
         n_loss = int(self.tip_loss) + int(self.hub_loss)
-        tables = (float(p._ext_grid[0]), float(p._inv_h), p._bucket_segment, p._bucket_next, p._ext_start)
         flags = (self.tip_loss, self.hub_loss, (2.0 / np.pi) ** n_loss, MOMENTUM_LIMIT)
-        residual_2d = compiled.load()
+        residual_2d = compiled.load().residual_2d
         no_segment = np.zeros((1, 1), dtype=np.intp)
         as_2d = compiled.as_2d
 
@@ -287,8 +286,7 @@ class StationKernel:
             use_segment = segment is not None
             seg2 = as_2d(segment) if use_segment else no_segment
             try:
-                terms, seg, any_big = residual_2d(as_2d(phi), *map(as_2d, args), seg2, use_segment, *tables,
-                                                  p._seg_cl, p._seg_dcl, p._seg_cd, p._seg_dcd, *flags)
+                terms, seg, any_big = residual_2d(as_2d(phi), *map(as_2d, args), seg2, use_segment, *tables, *flags)
             except ValueError:          # arguments that do not broadcast to phi's shape
                 return None
             if phi.ndim == 1:
