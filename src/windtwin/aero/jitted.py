@@ -277,13 +277,13 @@ def piece_bounds(j, theta, q_lo, q_hi, ext_grid):
 
 
 @jit
-def predict(m, phi_prev, gains, has_gains, prev, vx, vy, theta0):
-    """`WarmBEM._predict` at station m; prev (3, M): the previous call's Vx, Vy, theta."""
+def predict(m, phi_prev, gains, has_gains, vx_prev, vy_prev, theta_prev, vx, vy, theta0):
+    """`WarmBEM._predict` at station m, from the previous call's phi, gains, Vx, Vy, theta."""
     x = phi_prev[m]
     if has_gains:
-        x += gains[0, m] * (vx - prev[0, m])
-        x += gains[1, m] * (vy - prev[1, m])
-        x += gains[2, m] * (theta0 - prev[2, 0])
+        x += gains[0, m] * (vx - vx_prev[m])
+        x += gains[1, m] * (vy - vy_prev[m])
+        x += gains[2, m] * (theta0 - theta_prev[0])
         if not math.isfinite(x):
             x = phi_prev[m]
     return x
@@ -346,8 +346,8 @@ def stencil_solve(m, x, j, eta, lo, hi, half_width, q_lo, q_hi, cold, vx, vy, th
 
 
 @jit
-def warm_solve(vx, vy, theta, sig4x, station, offset, phi_prev, segment_prev, ok_prev, gains, has_gains, prev,
-               ext_grid, inv_h, bucket_segment, bucket_next, polar, rotor, first_step, tol, max_iter):
+def warm_solve(vx, vy, theta, sig4x, station, offset, phi_prev, ok_prev, gains, has_gains, vx_prev, vy_prev,
+               theta_prev, ext_grid, inv_h, bucket_segment, bucket_next, polar, rotor, first_step, tol, max_iter):
     """The warm solver's predictor and stencil loop for every station (`WarmBEM._predict`,
     `WarmBEM._warm`). Returns phi, piece, cold mask, terms at the centres (12, M), slope dR/dphi there,
     and the number of stencil evaluations the numpy loop makes."""
@@ -360,7 +360,7 @@ def warm_solve(vx, vy, theta, sig4x, station, offset, phi_prev, segment_prev, ok
     zero_velocity, phi_eps = rotor[RO_ZERO_VELOCITY], rotor[RO_PHI_EPS]
     evaluations = 1
     for m in range(M):
-        x = predict(m, phi_prev, gains, has_gains, prev, vx[m], vy[m], theta[0])
+        x = predict(m, phi_prev, gains, has_gains, vx_prev, vy_prev, theta_prev, vx[m], vy[m], theta[0])
         q_lo, q_hi = first_quadrant(vx[m], vy[m], phi_eps)
         x = np_min(np_max(x, q_lo), q_hi)
         j = segment_index(x - theta[m], ext_grid, inv_h, bucket_segment, bucket_next)
@@ -450,7 +450,7 @@ def flow_at_induction(m, a, ap, vx, vy, theta, station, offset, ext_grid, inv_h,
     p = math.atan2(ux, uy)
     alpha = p - theta
     j = segment_index(alpha, ext_grid, inv_h, bucket_segment, bucket_next)
-    cl, cd = segment_value(alpha, j, offset, ext_grid, polar)
+    cl, cd = segment_value(alpha, j, offset[m], ext_grid, polar)
     s, c = math.sin(p), math.cos(p)
     F = prandtl(abs(s), station[ST_NTIP, m], station[ST_NHUB, m], rotor[RO_TIP_LOSS] != 0.0,
                 rotor[RO_HUB_LOSS] != 0.0, rotor[RO_LOSS_SCALE])
@@ -547,14 +547,8 @@ def static_flow(induced, qs, qs_converged, vx, vy, theta, station, offset, ext_g
 # ---------------------------------------------------------------- 5. loads (StationKernel.rotor_result)
 @jit
 def wrap_angle(x):
-    """np.mod(x + pi, 2 pi) - pi (numpy's floor modulo: the sign of the divisor)."""
-    period = 2 * math.pi
-    r = math.fmod(x + math.pi, period)
-    if r != 0.0 and r < 0.0:
-        r += period
-    elif r == 0.0:
-        r = 0.0
-    return r - math.pi
+    """np.mod(x + pi, 2 pi) - pi: x wrapped to [-pi, pi)."""
+    return np.mod(x + math.pi, 2 * math.pi) - math.pi
 
 
 @jit
@@ -609,7 +603,7 @@ def rotor_loads(flow, converged, theta, wind, wind_is_field, omega, v_struct, rh
 # ---------------------------------------------------------------- one step of UnsteadyBEM (Oye, static polars)
 @jit
 def aero_step(wind, wind_is_field, omega, pitch, v_struct, psi, rho, h,
-              phi_prev, segment_prev, ok_prev, gains_prev, has_gains, vx_prev, vy_prev, theta_prev,
+              phi_prev, ok_prev, gains_prev, has_gains, vx_prev, vy_prev, theta_prev,
               reduced, induced, station, offset, rotor, span, quad,
               ext_grid, inv_h, bucket_segment, bucket_next, polar, first_step, tol, max_iter):
     """One `UnsteadyBEM.step` with Oye's dynamic inflow (module docstring). Returns
@@ -625,10 +619,8 @@ def aero_step(wind, wind_is_field, omega, pitch, v_struct, psi, rho, h,
     inflow[0], inflow[1], inflow[2], inflow[3] = station_inflow(wind, omega, pitch, v_struct, psi, station, rotor,
                                                                 quad)
     vx, vy, theta, sig4x = inflow[0], inflow[1], inflow[2], inflow[3]
-    prev = np.empty((3, M))
-    prev[0], prev[1], prev[2] = vx_prev, vy_prev, theta_prev
     phi, segment, cold, terms, slope, evaluations = warm_solve(
-        vx, vy, theta, sig4x, station, offset, phi_prev, segment_prev, ok_prev, gains_prev, has_gains, prev,
+        vx, vy, theta, sig4x, station, offset, phi_prev, ok_prev, gains_prev, has_gains, vx_prev, vy_prev, theta_prev,
         ext_grid, inv_h, bucket_segment, bucket_next, polar, rotor, first_step, tol, max_iter)
     scalars[SC_EVALUATIONS] = evaluations
     if cold.any():

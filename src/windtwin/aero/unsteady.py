@@ -75,6 +75,9 @@ class UnsteadyBEM:
         self.airfoil = HGMAirfoil(bem.polars, stations, bem.kernel.chord) if unsteady_airfoil != "off" else None
         self.states = AeroStates(None, None)
         self.stats = {"steps": 0, "quasi_steady_stations": 0}
+        self._compiled = None
+        if self.solver.tables is not None and self.inflow is not None and self.airfoil is None:
+            self._compiled = CompiledStep(self)
 
     # -- the states as numbers --------------------------------------------------------------
     @property
@@ -129,8 +132,13 @@ class UnsteadyBEM:
         self.stats["steps"] += 1
         if not (self.inflow or self.airfoil):
             return self.solver.solve_point(op)
+        if self._compiled is not None and self.solver._phi is not None:
+            return self._compiled.step(op, h)
         args = self.kernel.inflow(op)
-        qs = self.solver.solve_flow(args)
+        return self.advance(op, args, self.solver.solve_flow(args), h)
+
+    def advance(self, op: OperatingPoint, args: StationArgs, qs: StationFlow, h: float) -> BEMResult:
+        """`step` after the quasi-steady solve qs at args: the states advanced over h, the loads."""
         inflow = self.states.inflow
         if self.inflow:
             w_qs = self._quasi_steady(args, qs)
@@ -191,3 +199,66 @@ class UnsteadyBEM:
             cl, cd = self.airfoil.coefficients(states.airfoil, flow.phi - args.theta, flow.W, flow.cl, flow.cd)
             flow = with_coefficients(flow, cl, cd)
         return self.kernel.rotor_result(op, args, flow)
+
+
+class CompiledStep:
+    """`UnsteadyBEM.step` with Oye's dynamic inflow and static polars as one call of
+    `aero.jitted.aero_step` (WINDTWIN_KERNEL=numba): inflow, warm solve, flow, Oye's update and
+    loads. A step where a station needs the cold search goes on from the warm loop's result with
+    the numpy stages (`WarmBEM.finish_cold`, `UnsteadyBEM.advance`)."""
+
+    def __init__(self, unsteady: UnsteadyBEM):
+        from windtwin.aero import compiled
+
+        self.unsteady = unsteady
+        self.jitted = compiled.load()
+        self.tables = compiled.rotor_tables(unsteady.kernel, unsteady.inflow)
+        rotor = unsteady.kernel.rotor
+        self._wind = np.empty(unsteady.shape)             # the inputs as the compiled call types them
+        self._v_struct = np.empty((rotor.n_blades, rotor.n_elements))
+        self._psi = np.empty(rotor.n_blades)
+        self._ok = np.ones(rotor.n_blades * rotor.n_stations, bool)
+        self._rows = {name: getattr(self.jitted, "OUT_" + name.upper())
+                      for name in ("a", "ap", "alpha", "phi", "cl", "cd", "fn", "ft", "F", "W")}
+
+    def step(self, op: OperatingPoint, h: float) -> BEMResult:
+        u, solver, kernel = self.unsteady, self.unsteady.solver, self.unsteady.kernel
+        j = self.jitted
+        field = isinstance(op.wind, np.ndarray)
+        if field:
+            np.copyto(self._wind, op.wind)
+        else:
+            self._wind.fill(op.wind)
+        np.copyto(self._v_struct, op.v_struct)
+        np.copyto(self._psi, kernel.blade_azimuths(op.azimuth))
+        prev, states = solver._args, u.states.inflow
+        gains, has_gains = solver.gains_array()
+        scalars, out, elements, inflow, phi, segment, cold, gains, reduced, induced = j.aero_step(
+            self._wind, field, op.omega, op.pitch, self._v_struct, self._psi, op.rho, h,
+            solver._phi, solver._ok, gains, has_gains, prev.vx, prev.vy, prev.theta, states.reduced, states.induced,
+            *self.tables, *solver.polar_tables, solver.first_step, solver.cold.tol, solver.max_iter)
+        solver.stats["calls"] += 1
+        solver.stats["warm_calls"] += 1
+        solver.stats["evaluations"] += int(scalars[j.SC_EVALUATIONS])
+        args = StationArgs(inflow[0], inflow[1], inflow[2], kernel.sig4, inflow[3], kernel.offset, kernel.ntip,
+                           kernel.nhub)
+        if scalars[j.SC_STATUS] == j.STATUS_COLD:
+            with np.errstate(all="ignore"):
+                qs = solver.settle(args, *solver.finish_cold(args, phi, cold))
+            return u.advance(op, args, qs, h)
+        solver._phi, solver._segment, solver._ok, solver._args, solver._gains = phi, segment, self._ok, args, gains
+        u.states = AeroStates(InflowState(reduced, induced), None)
+        u.stats["quasi_steady_stations"] += int(scalars[j.SC_IRREGULAR])
+        return self._result(op, scalars, out, elements)
+
+    def _result(self, op: OperatingPoint, scalars, out, elements) -> BEMResult:
+        j, shape = self.jitted, self.unsteady.shape
+        rows = {name: out[row].reshape(shape) for name, row in self._rows.items()}
+        station_converged = out[j.OUT_CONVERGED].reshape(shape) != 0.0
+        return BEMResult(
+            element_force=elements[0], torque=float(scalars[j.SC_TORQUE]), thrust=float(scalars[j.SC_THRUST]),
+            power=float(scalars[j.SC_POWER]), cp=float(scalars[j.SC_CP]), ct=float(scalars[j.SC_CT]),
+            cq=float(scalars[j.SC_CQ]), tsr=float(scalars[j.SC_TSR]), converged=bool(station_converged.all()),
+            r=self.unsteady.kernel.rotor.r.copy(), station_converged=station_converged,
+            element_inplane_force=elements[1], element_torque=elements[2], v_rel=elements[3],
+            wind=float(scalars[j.SC_WIND]), omega=op.omega, pitch=op.pitch, rho=op.rho, **rows)

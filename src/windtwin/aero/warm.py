@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from windtwin.aero import compiled
 from windtwin.aero.cold import first_quadrant
 from windtwin.aero.kernel import (ZERO_VELOCITY, BEMResult, KernelTerms, OperatingPoint, StationArgs,
                                   StationFlow, finite_scalar)
@@ -81,6 +82,10 @@ class WarmBEM:
                                     for a in (kernel.offset, kernel.ntip, kernel.nhub)))
         self._args3.sig4[...] = kernel.sig4
         self.stats = {"calls": 0, "warm_calls": 0, "evaluations": 0, "cold_stations": 0}
+        # the compiled stencil loop (`aero.jitted.warm_solve`) under WINDTWIN_KERNEL=numba
+        self.polar_tables = compiled.polar_tables(kernel.polars) if kernel._compiled is not None else None
+        self.tables = compiled.rotor_tables(kernel, None) if self.polar_tables is not None else None
+        self._no_gains = np.zeros(self._shape)
         self.reset()
 
     def reset(self) -> None:
@@ -116,9 +121,22 @@ class WarmBEM:
                 segment = terms.seg
             else:
                 self.stats["warm_calls"] += 1
-                phi, conv, bracketed, terms, segment, slope = self._warm(args)
-            self._remember(args, phi, conv & bracketed, terms, segment, slope)
-            return kernel.stations_at_phi(args, phi, terms, conv, bracketed)
+                warm = self._warm if self.tables is None else self._warm_compiled
+                phi, conv, bracketed, terms, segment, slope = warm(args)
+            return self.settle(args, phi, conv, bracketed, terms, segment, slope)
+
+    def settle(self, args: StationArgs, phi, conv, bracketed, terms: KernelTerms, segment, slope) -> StationFlow:
+        """Keep the solution for the next call; the flow at it (`StationKernel.stations_at_phi`)."""
+        self._remember(args, phi, conv & bracketed, terms, segment, slope)
+        return self.kernel.stations_at_phi(args, phi, terms, conv, bracketed)
+
+    def gains_array(self) -> tuple[np.ndarray, bool]:
+        """The predictor gains as one (3, M) array and whether there are any (the compiled
+        functions' form)."""
+        gains = self._gains
+        if gains is None:
+            return self._no_gains, False
+        return (gains if isinstance(gains, np.ndarray) else np.array(gains)), True
 
     def _remember(self, args: StationArgs, phi, ok, t: KernelTerms, segment, slope) -> None:
         """Keep phi, the pieces and the predictor gains dphi/dVx, dphi/dVy, dphi/dtheta."""
@@ -239,9 +257,22 @@ class WarmBEM:
             slope = (fp - fm) / (2 * eta)
             ones = np.ones(len(x), bool)
             return X[1].copy(), ones, ones, terms, segment, slope
-        return self._finish_cold(args, X[1].copy(), cold)
+        return self.finish_cold(args, X[1].copy(), cold)
 
-    def _finish_cold(self, args: StationArgs, phi, cold):
+    def _warm_compiled(self, args: StationArgs):
+        """`_warm` as one call of the compiled predictor and stencil loop (`aero.jitted`)."""
+        prev, t = self._args, self.tables
+        gains, has_gains = self.gains_array()
+        phi, segment, cold, terms, slope, evaluations = compiled.load().warm_solve(
+            args.vx, args.vy, args.theta, args.sig4x, t.station, t.offset, self._phi, self._ok, gains, has_gains,
+            prev.vx, prev.vy, prev.theta, *self.polar_tables, t.rotor, self.first_step, self.cold.tol, self.max_iter)
+        self.stats["evaluations"] += evaluations
+        if cold.any():
+            return self.finish_cold(args, phi, cold)
+        ones = np.ones(len(phi), bool)
+        return phi, ones, ones, KernelTerms(*terms[1:], segment), segment, slope
+
+    def finish_cold(self, args: StationArgs, phi, cold):
         """The cold bracketing search for the stations `cold`; every station's terms at its
         final phi."""
         n = len(phi)
