@@ -26,6 +26,7 @@ from windtwin.cosim.plan import cached_plan
 
 CLOCK = time.thread_time  # CPU time of this thread: the machine is shared, wall time is not ours
 AERO_STAGES = ("operating_point", "inflow", "residual", "stations_at_phi", "rotor_result")
+COMPILED_STEP = "aero compiled aero_step (numba: one call)"
 
 
 class Timers:
@@ -84,17 +85,23 @@ def profile(kernel: str, steps: int) -> dict[str, float]:
     for stage in AERO_STAGES:
         timers.wrap(aero.bem.kernel, stage, f"aero {stage}")
     timers.wrap(aero.solver, "_warm", "aero warm loop")
+    if aero.dynamics._compiled is not None:
+        timers.wrap(aero.dynamics._compiled, "step", COMPILED_STEP)
     for obj, name, label in _aero_parts(aero):
         timers.wrap(obj, name, label)
+    labels = [f"aero {s}" for s in AERO_STAGES] + ["aero warm loop", COMPILED_STEP]
+    labels += [label for _, _, label in _aero_parts(aero)]
     cpu0 = CLOCK()
     result = Master(twin).run(twin.n_steps, keep_history=False)
     cpu = CLOCK() - cpu0
     n = result.steps
     per_call = timer_cost()
     us = {k: 1e6 * (v - per_call * timers.calls[k]) / n for k, v in timers.seconds.items()}
+    for label in labels:
+        us.setdefault(label, 0.0)
     # nested timers: the stencil loop holds most residual calls, the aero unit all its stages
     us["aero warm loop"] -= us.get("aero residual", 0.0) * _share_in_loop(aero)
-    aero_stages = sum(us[f"aero {s}"] for s in AERO_STAGES) + us["aero warm loop"]
+    aero_stages = sum(us[f"aero {s}"] for s in AERO_STAGES) + us["aero warm loop"] + us[COMPILED_STEP]
     aero_stages += sum(us.get(label, 0.0) for _, _, label in _aero_parts(aero))
     us["aero rest (unit, warm solver outside the loop)"] = us["unit aero"] - aero_stages
     del us["unit aero"]

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from windtwin.aero import compiled
 from windtwin.aero.rotor import RotorStations
 from windtwin.errors import InputError
 from windtwin.wind.tower import tower_offsets, tower_potential_flow
@@ -79,6 +80,26 @@ class StationInflow:
         self.tower = _tower_geometry(turbine) if tower_potential else None
         self.uniform = model == "rotor_effective" or (
             field is None and self.shear_exponent == 0.0 and self.tower is None and tau == 0.0)
+        self._compiled = self._compiled_wind() if not self.uniform and field is None else None
+
+    def _compiled_wind(self):
+        """`wind` as one compiled call (`aero.jitted.station_wind`) under WINDTWIN_KERNEL=numba,
+        else None (also for a tower whose diameters the numpy path would refuse)."""
+        if compiled.kernel_choice() != "numba":
+            return None
+        heights, diameters = self.tower if self.tower is not None else (np.zeros(1), np.ones(1))
+        if not np.all(np.isfinite(diameters) & (diameters > 0.0)):
+            return None
+        frame = np.stack([self.hub, self._e_s, self._e_up, self._e_y])
+        station_wind = compiled.load().station_wind
+        geometry = (frame, self._r_cos, self._r_sin, self.rotor.blade_azimuth_offsets, self.tower is not None,
+                    np.ascontiguousarray(heights, float), np.ascontiguousarray(diameters, float))
+        exponent = self.shear_exponent
+
+        def wind(rotor_angle: float, wind_speed: float) -> np.ndarray:
+            return station_wind(rotor_angle, wind_speed, exponent, *geometry)
+
+        return wind
 
     def positions(self, rotor_angle: float) -> np.ndarray:
         """(n_blades, n_stations, 3) positions of the stations (m, ground frame)."""
@@ -96,6 +117,8 @@ class StationInflow:
         flow is uniform over the disc, else an array (n_blades, n_stations) (m/s)."""
         if self.uniform:
             return float(wind_speed)
+        if self._compiled is not None:
+            return self._compiled(float(rotor_angle), float(wind_speed))
         points = self.positions(rotor_angle)
         if self.field is not None:
             u = self.field.velocity(float(t), points)[..., 0]

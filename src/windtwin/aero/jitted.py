@@ -30,6 +30,8 @@ import math
 import numba
 import numpy as np
 
+from windtwin.wind import tower
+
 jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 # rows of the (7, M) station table (flat, blade-major stations m = b * S + s)
@@ -55,6 +57,7 @@ SC_STATUS, SC_EVALUATIONS, SC_IRREGULAR, SC_TORQUE, SC_THRUST, SC_WIND, SC_POWER
     range(11)
 N_SCALARS = 11
 STATUS_DONE, STATUS_COLD = 0.0, 1.0
+TOWER_NEAR, TOWER_FAR = tower.NEAR_CUTOFF, tower.FAR_CUTOFF
 # rows of the (9, M) flow (StationFlow without converged)
 FL_PHI, FL_A, FL_AP, FL_W, FL_CL, FL_CD, FL_CN, FL_CT, FL_F = range(9)
 N_FLOW = 9
@@ -636,3 +639,57 @@ def aero_step(wind, wind_is_field, omega, pitch, v_struct, psi, rho, h,
     rotor_loads(flow, converged, theta, wind, wind_is_field, omega, v_struct, rho, station, span, quad, rotor,
                 out, elements, scalars)
     return scalars, out, elements, inflow, phi, segment, cold, gains, new_reduced, new_induced
+
+
+# ---------------------------------------------------------------- the wind at the stations (aero.inflow)
+@jit
+def tower_flow_x(offset, radius, u):
+    """The along-x part of `wind.tower._vertical_tower_flow` at one point: offset (3,) from the
+    tower axis, the tower radius there, the undisturbed wind (u, 0, 0)."""
+    w = math.hypot(u, 0.0)
+    ex = u / (w if w > 0.0 else 1.0)
+    ey = 0.0 / (w if w > 0.0 else 1.0)
+    z_bar = offset[2] / radius
+    taper = math.cos(0.5 * math.pi * min(abs(z_bar), 1.0))
+    scale = radius * (taper if taper > 0.0 else 1.0)
+    x_bar = (offset[0] * ex + offset[1] * ey) / scale
+    y_bar = (offset[1] * ex - offset[0] * ey) / scale
+    r2 = x_bar * x_bar + y_bar * y_bar
+    clearance = math.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2) - radius
+    active = (w > 0.0 and abs(z_bar) < 1.0 and clearance > 2.0 * TOWER_NEAR * radius
+              and clearance <= 2.0 * TOWER_FAR * radius and r2 > 0.0)
+    if not active:
+        return 0.0 * ex - 0.0 * ey
+    r4 = r2 ** 2
+    u_d = (y_bar * y_bar - x_bar * x_bar) / r4 * w
+    v_lat = -2.0 * x_bar * y_bar / r4 * w
+    return u_d * ex - v_lat * ey
+
+
+@jit
+def station_wind(rotor_angle, wind_speed, shear_exponent, frame, r_cos, r_sin, azimuth_offsets, has_tower,
+                 heights, diameters):
+    """`StationInflow.wind` without a full field: the power-law shear and the tower's potential
+    flow at every station (B, S); frame (4, 3): the hub and e_s, e_up, e_y."""
+    B, S = len(azimuth_offsets), len(r_cos)
+    hub, e_s, e_up, e_y = frame[0], frame[1], frame[2], frame[3]
+    top = heights[len(heights) - 1]
+    u = np.empty((B, S))
+    p = np.empty(3)
+    offset = np.empty(3)
+    for b in range(B):
+        psi = rotor_angle + azimuth_offsets[b]
+        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+        for s in range(S):
+            for i in range(3):
+                e_r = cos_psi * e_up[i] - sin_psi * e_y[i]
+                p[i] = hub[i] + r_cos[s] * e_r - r_sin[s] * e_s[i]
+            z = max(p[2], 0.0)
+            value = wind_speed * (z / hub[2]) ** shear_exponent
+            if has_tower:
+                along = min(max(p[2] * top / top ** 2, 0.0), 1.0)    # tower_offsets: projection on the axis
+                offset[0], offset[1], offset[2] = p[0], p[1], p[2] - along * top
+                diameter = np.interp(min(max(p[2], heights[0]), top), heights, diameters)
+                value = value + tower_flow_x(offset, 0.5 * diameter, value)
+            u[b, s] = max(value, 0.0)
+    return u
