@@ -141,6 +141,8 @@ def main() -> None:
     args = parser.parse_args()
     kernels = ("numpy", "numba")
     runs = {k: [] for k in kernels}
+    for k in kernels:           # warm-up: numba's cache load (or compilation) is start-up, not a step
+        profile(k, 50)
     for _ in range(args.rounds):
         for k in kernels:
             runs[k].append(profile(k, args.steps))

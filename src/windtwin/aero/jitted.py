@@ -610,13 +610,13 @@ def aero_step(wind, wind_is_field, omega, pitch, v_struct, psi, rho, h,
               reduced, induced, station, offset, rotor, span, quad,
               ext_grid, inv_h, bucket_segment, bucket_next, polar, first_step, tol, max_iter):
     """One `UnsteadyBEM.step` with Oye's dynamic inflow (module docstring). Returns
-    (scalars, out (11, M), elements (4, B, E), inflow (4, M): Vx, Vy, theta, signed sigma'/4,
+    (scalars, out (11, B, S), elements (4, B, E), inflow (4, M): Vx, Vy, theta, signed sigma'/4,
     phi, piece, cold mask, gains (3, M), new reduced and induced states); with status COLD
     only scalars' status and evaluations, inflow, phi and the cold mask are set."""
     B, S = wind.shape
     M = B * S
     scalars = np.zeros(N_SCALARS)
-    out = np.empty((N_OUT, M))
+    out = np.empty((N_OUT, B, S))
     elements = np.empty((4, B, v_struct.shape[1]))
     inflow = np.empty((4, M))
     inflow[0], inflow[1], inflow[2], inflow[3] = station_inflow(wind, omega, pitch, v_struct, psi, station, rotor,
@@ -637,7 +637,7 @@ def aero_step(wind, wind_is_field, omega, pitch, v_struct, psi, rho, h,
                                              ext_grid, inv_h, bucket_segment, bucket_next, polar, rotor)
     scalars[SC_IRREGULAR] = irregular
     rotor_loads(flow, converged, theta, wind, wind_is_field, omega, v_struct, rho, station, span, quad, rotor,
-                out, elements, scalars)
+                out.reshape((N_OUT, M)), elements, scalars)
     return scalars, out, elements, inflow, phi, segment, cold, gains, new_reduced, new_induced
 
 

@@ -330,11 +330,13 @@ class StationKernel:
 
     def _wind_per_station(self, wind: np.ndarray) -> np.ndarray:
         expected = f"a wind speed >= 0 m/s, or finite ones broadcastable to {self.shape} (n_blades, n_stations)"
-        try:
-            U = np.broadcast_to(wind, self.shape)
-        except ValueError:
-            raise InputError("wind", f"shape {wind.shape}", expected) from None
-        if not np.all(np.isfinite(U)) or np.any(U < 0):
+        U = wind
+        if wind.shape != self.shape:        # np.broadcast_to costs more than the checks: only when needed
+            try:
+                U = np.broadcast_to(wind, self.shape)
+            except ValueError:
+                raise InputError("wind", f"shape {wind.shape}", expected) from None
+        if not np.isfinite(U).all() or (U < 0).any():
             raise InputError("wind", "non-finite or negative entry", expected)
         return U
 

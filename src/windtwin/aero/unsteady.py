@@ -252,9 +252,9 @@ class CompiledStep:
         return self._result(op, scalars, out, elements)
 
     def _result(self, op: OperatingPoint, scalars, out, elements) -> BEMResult:
-        j, shape = self.jitted, self.unsteady.shape
-        rows = {name: out[row].reshape(shape) for name, row in self._rows.items()}
-        station_converged = out[j.OUT_CONVERGED].reshape(shape) != 0.0
+        j = self.jitted
+        rows = {name: out[row] for name, row in self._rows.items()}
+        station_converged = out[j.OUT_CONVERGED] != 0.0
         return BEMResult(
             element_force=elements[0], torque=float(scalars[j.SC_TORQUE]), thrust=float(scalars[j.SC_THRUST]),
             power=float(scalars[j.SC_POWER]), cp=float(scalars[j.SC_CP]), ct=float(scalars[j.SC_CT]),
