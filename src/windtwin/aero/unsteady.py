@@ -132,7 +132,7 @@ class UnsteadyBEM:
         self.stats["steps"] += 1
         if not (self.inflow or self.airfoil):
             return self.solver.solve_point(op)
-        if self._compiled is not None and self.solver._phi is not None:
+        if self._compiled is not None and self.solver.started:
             return self._compiled.step(op, h)
         args = self.kernel.inflow(op)
         return self.advance(op, args, self.solver.solve_flow(args), h)
@@ -231,12 +231,10 @@ class CompiledStep:
             self._wind.fill(op.wind)
         np.copyto(self._v_struct, op.v_struct)
         np.copyto(self._psi, kernel.blade_azimuths(op.azimuth))
-        prev, states = solver._args, u.states.inflow
-        gains, has_gains = solver.gains_array()
+        states = u.states.inflow
         scalars, out, elements, inflow, phi, segment, cold, gains, reduced, induced = j.aero_step(
-            self._wind, field, op.omega, op.pitch, self._v_struct, self._psi, op.rho, h,
-            solver._phi, solver._ok, gains, has_gains, prev.vx, prev.vy, prev.theta, states.reduced, states.induced,
-            *self.tables, *solver.polar_tables, solver.first_step, solver.cold.tol, solver.max_iter)
+            self._wind, field, op.omega, op.pitch, self._v_struct, self._psi, op.rho, h, *solver.previous(),
+            states.reduced, states.induced, *self.tables, *solver.polar_tables, *solver.settings())
         solver.stats["calls"] += 1
         solver.stats["warm_calls"] += 1
         solver.stats["evaluations"] += int(scalars[j.SC_EVALUATIONS])
@@ -246,7 +244,7 @@ class CompiledStep:
             with np.errstate(all="ignore"):
                 qs = solver.settle(args, *solver.finish_cold(args, phi, cold))
             return u.advance(op, args, qs, h)
-        solver._phi, solver._segment, solver._ok, solver._args, solver._gains = phi, segment, self._ok, args, gains
+        solver.keep(args, phi, segment, gains, self._ok)
         u.states = AeroStates(InflowState(reduced, induced), None)
         u.stats["quasi_steady_stations"] += int(scalars[j.SC_IRREGULAR])
         return self._result(op, scalars, out, elements)

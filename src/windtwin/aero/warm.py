@@ -83,7 +83,7 @@ class WarmBEM:
         self._args3.sig4[...] = kernel.sig4
         self.stats = {"calls": 0, "warm_calls": 0, "evaluations": 0, "cold_stations": 0}
         # the compiled stencil loop (`aero.jitted.warm_solve`) under WINDTWIN_KERNEL=numba
-        self.polar_tables = compiled.polar_tables(kernel.polars) if kernel._compiled is not None else None
+        self.polar_tables = compiled.polar_tables(kernel.polars) if kernel.implementation == "numba" else None
         self.tables = compiled.rotor_tables(kernel, None) if self.polar_tables is not None else None
         self._no_gains = np.zeros(self._shape)
         self.reset()
@@ -130,13 +130,29 @@ class WarmBEM:
         self._remember(args, phi, conv & bracketed, terms, segment, slope)
         return self.kernel.stations_at_phi(args, phi, terms, conv, bracketed)
 
-    def gains_array(self) -> tuple[np.ndarray, bool]:
-        """The predictor gains as one (3, M) array and whether there are any (the compiled
-        functions' form)."""
-        gains = self._gains
+    @property
+    def started(self) -> bool:
+        """Whether there is a previous solution to start from (the next call is warm)."""
+        return self._phi is not None
+
+    def previous(self) -> tuple:
+        """The previous call's solution as the compiled functions take it (`aero.jitted`):
+        phi, its stations' convergence, the predictor gains (3, M), whether there are gains, and
+        the previous Vx, Vy, theta."""
+        gains, prev = self._gains, self._args
         if gains is None:
-            return self._no_gains, False
-        return (gains if isinstance(gains, np.ndarray) else np.array(gains)), True
+            gains, has_gains = self._no_gains, False
+        else:
+            gains, has_gains = (gains if isinstance(gains, np.ndarray) else np.array(gains)), True
+        return self._phi, self._ok, gains, has_gains, prev.vx, prev.vy, prev.theta
+
+    def settings(self) -> tuple[float, float, int]:
+        """(first_step, tol, max_iter) of the stencil loop."""
+        return self.first_step, self.cold.tol, self.max_iter
+
+    def keep(self, args: StationArgs, phi, segment, gains, ok) -> None:
+        """Remember a solution every station of which converged warm (a compiled step's)."""
+        self._phi, self._segment, self._ok, self._args, self._gains = phi, segment, ok, args, gains
 
     def _remember(self, args: StationArgs, phi, ok, t: KernelTerms, segment, slope) -> None:
         """Keep phi, the pieces and the predictor gains dphi/dVx, dphi/dVy, dphi/dtheta."""
@@ -261,11 +277,10 @@ class WarmBEM:
 
     def _warm_compiled(self, args: StationArgs):
         """`_warm` as one call of the compiled predictor and stencil loop (`aero.jitted`)."""
-        prev, t = self._args, self.tables
-        gains, has_gains = self.gains_array()
+        t = self.tables
         phi, segment, cold, terms, slope, evaluations = compiled.load().warm_solve(
-            args.vx, args.vy, args.theta, args.sig4x, t.station, t.offset, self._phi, self._ok, gains, has_gains,
-            prev.vx, prev.vy, prev.theta, *self.polar_tables, t.rotor, self.first_step, self.cold.tol, self.max_iter)
+            args.vx, args.vy, args.theta, args.sig4x, t.station, t.offset, *self.previous(), *self.polar_tables,
+            t.rotor, *self.settings())
         self.stats["evaluations"] += evaluations
         if cold.any():
             return self.finish_cold(args, phi, cold)
