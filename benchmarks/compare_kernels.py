@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_regression_digests import CASES, DIGESTS, TWIN_TOPICS, _config  # noqa: E402  the cases, not a copy
+from test_regression_digests import CASES, DIGESTS, MAIN_LAYOUT, TWIN_TOPICS, _config  # noqa: E402  the cases
+
+from windtwin.cosim.plan import Plan  # noqa: E402
 
 from windtwin.bag.reader import payload_digest  # noqa: E402
 from windtwin.cosim.runs import simulate  # noqa: E402
@@ -30,6 +32,7 @@ from windtwin.cosim.runs import simulate  # noqa: E402
 
 def run(case: str, kernel: str, folder: Path):
     os.environ["WINDTWIN_KERNEL"] = kernel
+    Plan.wiring_table = lambda self: MAIN_LAYOUT      # main's layout of aero/loads, as the digest test runs
     bag = folder / f"{case}-{kernel}.mcap"
     result, _ = simulate(_config(DIGESTS[case]), bag)
     return result.outputs, payload_digest(bag, topics=TWIN_TOPICS)
