@@ -1,20 +1,28 @@
-"""The BEM residual compiled with numba: the same arithmetic as `StationKernel.residual`, one
-loop over the stations instead of about forty numpy calls.
+"""Which aero path runs (numpy or numba), the loader of the compiled one, and its packed tables.
 
-The solvers call the residual once per iteration on a few dozen stations, so the numpy path
-spends most of its time in call overhead, not in arithmetic (docs/performance.md). This module
-evaluates the equations of `aero.kernel` (module docstring, step 3: Prandtl's loss, Ning 2014
-eqs. 13, 15, 20, 22; Buhl 2005) and the polar's segment lookup (`StationPolars.segment_lookup`)
-station by station, operation for operation in the numpy path's order, so the two differ only
-where libm's sin, cos, exp and acos round differently from numpy's SIMD ones (one unit in
-the last place, docs/performance.md gives the effect on a run).
+The aero step is about a thousand numpy calls on arrays of 51 numbers (operating point, inflow,
+two warm-solver iterations of forty calls each, the flow, Oye's update, the loads), so the numpy
+path spends its time in call overhead, not in arithmetic (docs/performance.md). The compiled
+path (`aero.jitted`) evaluates the same equations station by station in numba: the whole
+default aero step (`UnsteadyBEM.step` with Oye's dynamic inflow and static polars) is ONE
+compiled call, `jitted.aero_step`, and the station wind (shear, tower potential) one more,
+`jitted.station_wind`; the warm solver's other callers get its whole stencil loop in one call
+(`jitted.warm_solve`) and the cold search the residual (`jitted.residual_2d`). The cold search
+itself, the unsteady airfoil model and TurbSim fields stay numpy (rare, or not per step).
+The two paths agree to round-off: the same operations in the same order, except where libm's
+sin, cos, exp, acos, atan2, hypot round differently from numpy's SIMD loops and where numpy's
+matmul sums in another order (docs/performance.md gives the effect on a run).
 
 Which path runs: `WINDTWIN_KERNEL=numpy` (the default and the reference: its runs are
-byte-identical to main's digests) or `numba`. numba is not the default because its start-up
-(import and cache load, about 1 s of CPU per process) eats what it saves in a 60 s run
-(docs/performance.md). The compiled code is cached on disk (`cache=True`) under
-`NUMBA_CACHE_DIR`, by default ~/.cache/windtwin/numba, so one compilation serves every later
-process: the ROS twin's nodes load it instead of compiling it each.
+byte-identical to main's digests) or `numba` (extra `fast`, numba==0.68.1). Measured on the
+shared 2-core VM (docs/performance.md, "The compiled aero step"): the aero unit's step 1478 ->
+267 us of CPU (5.5x), the offline twin 410-440 -> 1070-1120 steps per CPU s (2.5x), `windtwin
+simulate --duration 60` start to exit 19.8 -> 12.2 s CPU and 29.8 -> 16.6 s wall, start-up
+included. The start-up: `import numba` (0.5 s CPU) and the cache load (about 0.3 s more than
+numpy's first step) in every process; the first compilation, with an empty cache or after
+`aero/jitted.py` changed, costs about 26 s of CPU once. The compiled code is cached on disk
+(`cache=True`) under `NUMBA_CACHE_DIR`, by default ~/.cache/windtwin/numba, so one compilation
+serves every later process: the ROS twin's nodes load it instead of compiling it each.
 """
 
 from __future__ import annotations
