@@ -100,7 +100,7 @@ def polar_tables(polars) -> PolarTables | None:
 class RotorTables(NamedTuple):
     """A rotor's constants packed for `jitted.aero_step` (row names in `aero.jitted`)."""
 
-    station: np.ndarray         # (7, M)
+    station: np.ndarray         # (7, M), rows in the order of jitted.ST_*
     offset: np.ndarray          # (M,) polar segment-table offsets
     rotor: np.ndarray           # (21,) scalars
     span: np.ndarray            # (4, S)
@@ -111,18 +111,29 @@ def rotor_tables(kernel, oye) -> RotorTables:
     """The constants of `kernel` (a `StationKernel`) and `oye` (an `OyeInflow`, or None)."""
     from windtwin.aero import cold, dynamic_inflow as di, kernel as k
 
+    j = load()
     rotor = kernel.rotor
     station = np.stack([kernel.sig4, kernel._sig4x, kernel.ntip, kernel.nhub, kernel.twist, kernel.chord,
                         kernel._vy_r])
     n_loss = int(kernel.tip_loss) + int(kernel.hub_loss)
-    scalars = [kernel.tip_loss, kernel.hub_loss, (2.0 / np.pi) ** n_loss, k.MOMENTUM_LIMIT, k.ZERO_VELOCITY,
-               cold.PHI_EPS, rotor.tilt, rotor.cone, kernel._vx_gain, rotor.r_disk, rotor.area,
-               oye.k if oye else 0.0, oye.radius if oye else 0.0, di.A_DISK_MAX, di.U_DISK_MIN, di.TAU1_MAX,
-               di.V_MIN, *di.A_BOUNDS, *di.AP_BOUNDS]
-    S = rotor.n_stations
-    ones = np.ones(S)
-    span = np.stack([rotor._disc_weights, oye.tau2_ratio if oye else ones, oye._gain if oye else ones,
-                     oye.disc_weights if oye else ones])
-    quad = np.stack([rotor._elem_to_station, rotor._w_elem_t, rotor._w_torque, rotor._station_to_elem.T])
-    return RotorTables(station, kernel.offset.astype(np.intp), np.array(scalars, float), span,
-                       np.ascontiguousarray(quad))
+    values = {j.RO_TIP_LOSS: kernel.tip_loss, j.RO_HUB_LOSS: kernel.hub_loss, j.RO_LOSS_SCALE: (2.0 / np.pi) ** n_loss,
+              j.RO_MOMENTUM_LIMIT: k.MOMENTUM_LIMIT, j.RO_ZERO_VELOCITY: k.ZERO_VELOCITY, j.RO_PHI_EPS: cold.PHI_EPS,
+              j.RO_TILT: rotor.tilt, j.RO_CONE: rotor.cone, j.RO_VX_GAIN: kernel._vx_gain, j.RO_R_DISK: rotor.r_disk,
+              j.RO_AREA: rotor.area, j.RO_OYE_K: oye.k if oye else 0.0, j.RO_OYE_RADIUS: oye.radius if oye else 0.0,
+              j.RO_A_DISK_MAX: di.A_DISK_MAX, j.RO_U_DISK_MIN: di.U_DISK_MIN, j.RO_TAU1_MAX: di.TAU1_MAX,
+              j.RO_V_MIN: di.V_MIN, j.RO_A_MIN: di.A_BOUNDS[0], j.RO_A_MAX: di.A_BOUNDS[1],
+              j.RO_AP_MIN: di.AP_BOUNDS[0], j.RO_AP_MAX: di.AP_BOUNDS[1]}
+    scalars = np.zeros(j.N_ROTOR)
+    scalars[list(values)] = list(values.values())
+    ones = np.ones(rotor.n_stations)
+    span = np.empty((4, rotor.n_stations))
+    span[j.SP_DISC_WEIGHT] = rotor._disc_weights
+    span[j.SP_TAU2_RATIO] = oye.tau2_ratio if oye else ones
+    span[j.SP_OYE_GAIN] = oye._gain if oye else ones
+    span[j.SP_OYE_WEIGHT] = oye.disc_weights if oye else ones
+    quad = np.empty((4, rotor.n_stations, rotor.n_elements))
+    quad[j.QU_ELEM_TO_STATION] = rotor._elem_to_station
+    quad[j.QU_W_ELEM_T] = rotor._w_elem_t
+    quad[j.QU_W_TORQUE] = rotor._w_torque
+    quad[j.QU_STATION_TO_ELEM_T] = rotor._station_to_elem.T
+    return RotorTables(station, kernel.offset.astype(np.intp), scalars, span, quad)

@@ -17,10 +17,12 @@ Entry points (the only calls Python makes, one per use):
   twin's default): inflow, warm solve, predictor gains, quasi-steady flow, Oye's update, the
   flow at the filtered inductions and the loads. When a station needs the cold search it stops
   after the warm loop (status COLD) and Python finishes the step with the numpy stages.
+- `station_wind`: `StationInflow.wind` without a full field (shear, tower potential).
 
-Arrays a caller passes are packed per kind (`aero.compiled.JitTables` builds them once per
-rotor): rows of the (k, M) station table, the rotor's scalars, the span vectors and the
-quadrature matrices, named by the integer constants below.
+Arrays a caller passes are packed per kind (`aero.compiled.rotor_tables` and `polar_tables`
+build them once per rotor): rows of the (7, M) station table, the rotor's scalars, the span
+vectors, the quadrature matrices and the polar's segment table, named by the integer
+constants below.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ QU_ELEM_TO_STATION, QU_W_ELEM_T, QU_W_TORQUE, QU_STATION_TO_ELEM_T = range(4)
 PO_CL, PO_DCL, PO_CD, PO_DCD = range(4)
 # rows of the (12, M) kernel terms (KernelTerms without seg, R first)
 N_TERMS = 12
-# rows of aero_step's (11, M) station outputs
+# rows of aero_step's (11, B, S) station outputs
 OUT_PHI, OUT_A, OUT_AP, OUT_W, OUT_CL, OUT_CD, OUT_F, OUT_ALPHA, OUT_FN, OUT_FT, OUT_CONVERGED = range(11)
 N_OUT = 11
 # entries of aero_step's scalar outputs, and its status

@@ -24,6 +24,9 @@ models off the object is the warm-started quasi-steady BEM and `step` is `WarmBE
 
 Deterministic: the result is a function of the construction, the start and the sequence of
 calls; `state_vector()` / `set_state_vector()` carry the states between processes.
+
+Under WINDTWIN_KERNEL=numba a step with Oye's model and the static polars is one compiled call
+(`CompiledStep`, `aero.jitted.aero_step`: the same stages, equal to round-off).
 """
 
 from __future__ import annotations

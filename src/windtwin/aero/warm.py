@@ -41,6 +41,9 @@ of the sequence of calls since construction or `reset()`. Where a station's resi
 several roots the warm path stays on the branch it follows, while the cold search takes the
 first sign change in its quadrant order; for the NREL 5-MW in operation each station has one
 root (docs/aero.md).
+
+Under WINDTWIN_KERNEL=numba steps 1-4 are one compiled call (`aero.jitted.warm_solve`, the same
+operations station by station, equal to round-off, the same `stats`); step 5 stays numpy.
 """
 
 from __future__ import annotations
