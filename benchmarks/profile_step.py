@@ -31,6 +31,7 @@ from windtwin.cosim.plan import cached_plan
 QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}
 CLOCK = time.thread_time  # CPU time of this thread: the machine is shared, wall time is not ours
 AERO_STAGES = ("operating_point", "inflow", "residual", "stations_at_phi", "rotor_result")
+COMPILED_STEP = "aero compiled aero_step (numba: one call)"
 
 
 class Timers:
@@ -94,21 +95,45 @@ def profile(kernel: str, steps: int, quasi_steady: bool = False) -> dict[str, fl
     for stage in AERO_STAGES:
         timers.wrap(aero.bem.kernel, stage, f"aero {stage}")
     timers.wrap(aero.solver, "_warm", "aero warm loop")
+    if aero.dynamics._compiled is not None:
+        timers.wrap(aero.dynamics._compiled, "step", COMPILED_STEP)
+    for obj, name, label in _aero_parts(aero):
+        timers.wrap(obj, name, label)
+    labels = [f"aero {s}" for s in AERO_STAGES] + ["aero warm loop", COMPILED_STEP]
+    labels += [label for _, _, label in _aero_parts(aero)]
     cpu0 = CLOCK()
     result = Master(twin).run(twin.n_steps, keep_history=False)
     cpu = CLOCK() - cpu0
     n = result.steps
     per_call = timer_cost()
     us = {k: 1e6 * (v - per_call * timers.calls[k]) / n for k, v in timers.seconds.items()}
+    for label in labels:
+        us.setdefault(label, 0.0)
     # nested timers: the stencil loop holds most residual calls, the aero unit all its stages
     us["aero warm loop"] -= us.get("aero residual", 0.0) * _share_in_loop(aero)
-    aero_stages = sum(us[f"aero {s}"] for s in AERO_STAGES) + us["aero warm loop"]
+    aero_stages = sum(us[f"aero {s}"] for s in AERO_STAGES) + us["aero warm loop"] + us[COMPILED_STEP]
+    aero_stages += sum(us.get(label, 0.0) for _, _, label in _aero_parts(aero))
     us["aero rest (unit, warm solver outside the loop)"] = us["unit aero"] - aero_stages
     del us["unit aero"]
     timed = sum(us.values())
     us["step (CPU)"] = 1e6 * (cpu - per_call * sum(timers.calls.values())) / n   # the timers' own cost off
     us["master bookkeeping"] = us["step (CPU)"] - timed
     return us
+
+
+def _aero_parts(aero):
+    """(object, method, label) of the aero unit's parts outside the BEM kernel: the unit's
+    input check, the station wind (shear, tower potential), the warm solver's bookkeeping and
+    Oye's dynamic inflow, and the outputs' packing."""
+    parts = [(aero, "check_inputs", "aero unit check_inputs"),
+             (aero.station_inflow, "wind", "aero station wind (shear, tower)"),
+             (aero, "_pack", "aero unit _pack"),
+             (aero.solver, "_remember", "aero warm _remember (predictor gains)"),
+             (aero.bem.kernel, "stations_at_induction", "aero stations_at_induction")]
+    oye = aero.dynamics.inflow
+    if oye is not None:
+        parts += [(oye, name, f"aero oye {name}") for name in ("quasi_steady", "time_constant", "step", "factors", "reset")]
+    return parts
 
 
 def _share_in_loop(aero) -> float:
@@ -128,6 +153,8 @@ def main() -> None:
     args = parser.parse_args()
     kernels = tuple(args.kernels.split(","))
     runs = {k: [] for k in kernels}
+    for k in kernels:           # warm-up: numba's cache load (or compilation) is start-up, not a step
+        profile(k, 50)
     for _ in range(args.rounds):
         for k in kernels:
             runs[k].append(profile(k, args.steps, args.quasi_steady))

@@ -41,6 +41,9 @@ of the sequence of calls since construction or `reset()`. Where a station's resi
 several roots the warm path stays on the branch it follows, while the cold search takes the
 first sign change in its quadrant order; for the NREL 5-MW in operation each station has one
 root (docs/aero.md).
+
+Under WINDTWIN_KERNEL=numba steps 1-4 are one compiled call (`aero.jitted.warm_solve`, the same
+operations station by station, equal to round-off, the same `stats`); step 5 stays numpy.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from windtwin.aero import compiled
 from windtwin.aero.cold import first_quadrant
 from windtwin.aero.kernel import (ZERO_VELOCITY, BEMResult, KernelTerms, OperatingPoint, StationArgs,
                                   StationFlow, finite_scalar)
@@ -81,6 +85,10 @@ class WarmBEM:
                                     for a in (kernel.offset, kernel.ntip, kernel.nhub)))
         self._args3.sig4[...] = kernel.sig4
         self.stats = {"calls": 0, "warm_calls": 0, "evaluations": 0, "cold_stations": 0}
+        # the compiled stencil loop (`aero.jitted.warm_solve`) under WINDTWIN_KERNEL=numba
+        self.polar_tables = compiled.polar_tables(kernel.polars) if kernel.implementation == "numba" else None
+        self.tables = compiled.rotor_tables(kernel, None) if self.polar_tables is not None else None
+        self._no_gains = np.zeros(self._shape)
         self.reset()
 
     def reset(self) -> None:
@@ -116,9 +124,38 @@ class WarmBEM:
                 segment = terms.seg
             else:
                 self.stats["warm_calls"] += 1
-                phi, conv, bracketed, terms, segment, slope = self._warm(args)
-            self._remember(args, phi, conv & bracketed, terms, segment, slope)
-            return kernel.stations_at_phi(args, phi, terms, conv, bracketed)
+                warm = self._warm if self.tables is None else self._warm_compiled
+                phi, conv, bracketed, terms, segment, slope = warm(args)
+            return self.settle(args, phi, conv, bracketed, terms, segment, slope)
+
+    def settle(self, args: StationArgs, phi, conv, bracketed, terms: KernelTerms, segment, slope) -> StationFlow:
+        """Keep the solution for the next call; the flow at it (`StationKernel.stations_at_phi`)."""
+        self._remember(args, phi, conv & bracketed, terms, segment, slope)
+        return self.kernel.stations_at_phi(args, phi, terms, conv, bracketed)
+
+    @property
+    def started(self) -> bool:
+        """Whether there is a previous solution to start from (the next call is warm)."""
+        return self._phi is not None
+
+    def previous(self) -> tuple:
+        """The previous call's solution as the compiled functions take it (`aero.jitted`):
+        phi, its stations' convergence, the predictor gains (3, M), whether there are gains, and
+        the previous Vx, Vy, theta."""
+        gains, prev = self._gains, self._args
+        if gains is None:
+            gains, has_gains = self._no_gains, False
+        else:
+            gains, has_gains = (gains if isinstance(gains, np.ndarray) else np.array(gains)), True
+        return self._phi, self._ok, gains, has_gains, prev.vx, prev.vy, prev.theta
+
+    def settings(self) -> tuple[float, float, int]:
+        """(first_step, tol, max_iter) of the stencil loop."""
+        return self.first_step, self.cold.tol, self.max_iter
+
+    def keep(self, args: StationArgs, phi, segment, gains, ok) -> None:
+        """Remember a solution every station of which converged warm (a compiled step's)."""
+        self._phi, self._segment, self._ok, self._args, self._gains = phi, segment, ok, args, gains
 
     def _remember(self, args: StationArgs, phi, ok, t: KernelTerms, segment, slope) -> None:
         """Keep phi, the pieces and the predictor gains dphi/dVx, dphi/dVy, dphi/dtheta."""
@@ -239,9 +276,21 @@ class WarmBEM:
             slope = (fp - fm) / (2 * eta)
             ones = np.ones(len(x), bool)
             return X[1].copy(), ones, ones, terms, segment, slope
-        return self._finish_cold(args, X[1].copy(), cold)
+        return self.finish_cold(args, X[1].copy(), cold)
 
-    def _finish_cold(self, args: StationArgs, phi, cold):
+    def _warm_compiled(self, args: StationArgs):
+        """`_warm` as one call of the compiled predictor and stencil loop (`aero.jitted`)."""
+        t = self.tables
+        phi, segment, cold, terms, slope, evaluations = compiled.load().warm_solve(
+            args.vx, args.vy, args.theta, args.sig4x, t.station, t.offset, *self.previous(), *self.polar_tables,
+            t.rotor, *self.settings())
+        self.stats["evaluations"] += evaluations
+        if cold.any():
+            return self.finish_cold(args, phi, cold)
+        ones = np.ones(len(phi), bool)
+        return phi, ones, ones, KernelTerms(*terms[1:], segment), segment, slope
+
+    def finish_cold(self, args: StationArgs, phi, cold):
         """The cold bracketing search for the stations `cold`; every station's terms at its
         final phi."""
         n = len(phi)
