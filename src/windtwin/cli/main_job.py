@@ -4,7 +4,9 @@ The live twin on the embedded default (NREL 5-MW, turbulent wind near rated, bas
 controller, 100 Hz): the six ROS 2 nodes each in their own process, brought up without
 `ros2 launch`, recorded the way rosbag2 records, then plotted. The bag is `--bag`, else the
 configuration's `outputs.bag`, else bags/default.mcap; the plots go to `--out`, else
-`outputs.plots`, else out/main. It prints the bring-up summary and where the bag and plots are.
+`outputs.plots`, else out/main. It prints the bring-up summary and where the bag and plots are; a run that
+stopped before its first step is not plotted (its problem line says why) and exits with the
+bring-up's status.
 """
 
 from __future__ import annotations
@@ -38,7 +40,9 @@ def run(args: argparse.Namespace) -> int:
     bag = args.bag or config.outputs.bag or DEFAULT_BAG
     out = args.out or config.outputs.plots or DEFAULT_PLOTS
     summary = bring_up(config, layout=args.layout, pace="max", record=bag, overwrite=True)
-    if Path(bag).is_file():
+    if summary.steps == 0:
+        print("no plots: the twin did not take a step (the bring-up's problem line above says why)")
+    elif Path(bag).is_file():
         paths = plot_bag(bag, out)
         print(f"wrote {len(paths)} plots to {out}")
     return summary.exit_code
