@@ -36,6 +36,11 @@ LINGER_S = 4 * REPEAT_S
 SHOWN = 16  # hex digits of a digest in messages (64 bits: enough to tell two plans apart)
 
 
+def _count(text) -> int:
+    """A node's digests-seen count as it announced it; 0 for anything but a plain integer."""
+    return int(text) if isinstance(text, str) and text.isdigit() else 0
+
+
 def plan_qos(depth: int = 1):
     """Latched: a writer keeps its last digest for readers that join later. A reader's history
     is shared by all writers of the (keyless) topic, so readers keep `READER_DEPTH`: with depth 1
@@ -86,7 +91,7 @@ class PlanConsensus:
             if digest:
                 name = entry["name"].removesuffix("_drive")
                 self.seen[name] = str(digest)
-                self.counts[name] = max(self.counts.get(name, 0), int(entry["values"].get(SEEN_KEY, "0") or 0))
+                self.counts[name] = max(self.counts.get(name, 0), _count(entry["values"].get(SEEN_KEY)))
         if len(self.seen) != before:
             self._announce()
 
