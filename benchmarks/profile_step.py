@@ -144,6 +144,13 @@ def _share_in_loop(aero) -> float:
     return stats["evaluations"] / max(1, calls)
 
 
+def row_order(labels) -> list[str]:
+    """The table's rows: the step, the master's and codec's parts, then the units and the aero parts."""
+    order = ["step (CPU)", "master bookkeeping", "codec encode", "codec inputs", "units' outputs()"]
+    order += sorted(x for x in labels if x.startswith("unit "))
+    return order + sorted(x for x in labels if x.startswith("aero "))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=3000)
@@ -158,10 +165,7 @@ def main() -> None:
     for _ in range(args.rounds):
         for k in kernels:
             runs[k].append(profile(k, args.steps, args.quasi_steady))
-    labels = list(runs[kernels[0]][0])
-    order = ["step (CPU)", "master bookkeeping", "codec encode", "codec inputs", "units' outputs()"]
-    order += sorted(x for x in labels if x.startswith("unit "))
-    order += sorted(x for x in labels if x.startswith("aero "))
+    order = row_order(runs[kernels[0]][0])
     aero = ", quasi-steady aero" if args.quasi_steady else ""
     print(f"offline step, embedded default{aero}, {args.steps} steps, median of {args.rounds} rounds "
           f"(us of CPU time per step)")

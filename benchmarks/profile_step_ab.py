@@ -52,10 +52,9 @@ def main() -> None:
     for _ in range(args.rounds):
         for t in trees:
             runs[t].append(profile_tree(t, args.steps, args.quasi_steady))
-    labels = list(runs[args.after][0])
-    order = ["step (CPU)", "master bookkeeping", "codec encode", "codec inputs", "units' outputs()"]
-    order += sorted(x for x in labels if x.startswith("unit "))
-    order += sorted(x for x in labels if x.startswith("aero "))
+    from profile_step import row_order   # this folder's profile_step.py: the same table rows
+
+    order = row_order(runs[args.after][0])
     aero = ", quasi-steady aero" if args.quasi_steady else ""
     print(f"offline step, embedded default{aero}, {args.steps} steps, median of {args.rounds} rounds, "
           f"us of CPU per step")
