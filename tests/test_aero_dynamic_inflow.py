@@ -185,3 +185,73 @@ def test_the_continuous_form_is_the_limit_of_the_step(bem, airfoil):
     finite_difference = (model.state_vector() - x0) / h
     scale = np.maximum(np.abs(rate), 1e-3 * np.abs(rate).max())
     assert np.max(np.abs(finite_difference - rate) / scale) < 0.02
+
+
+def aerodyn_dbemt_step(v1, vind, u1, u2, tau1, tau2, dt, k=OYE_K):
+    """One step of AeroDyn's discrete DBEMT (DBEMT_Mod 1 and 2; OpenFAST v5.0.0 DBEMT.f90,
+    DBEMT_UpdateStates, after its eqs. 1.17-1.25): the exact solution of Oye's two equations for
+    W_qs linear from u1 at t to u2 at t + dt, written here from those equations:
+    B = (u2 - u1) / dt, A = u1 + k tau1 B; W_int = C0 e^(-t/tau1) + A + B (t - tau1);
+    W = C2 e^(-t/tau2) + A + B (t - tau1 - tau2) + C0 / (1 - tau2/tau1) e^(-t/tau1)."""
+    b = (u2 - u1) / dt
+    a = u1 + b * k * tau1
+    c0 = v1 - a + b * tau1
+    c2 = vind - c0 / (1 - tau2 / tau1) - a + b * (tau1 + tau2)
+    v1_next = c0 * np.exp(-dt / tau1) + a + b * (dt - tau1)
+    vind_next = (c2 * np.exp(-dt / tau2) + a + b * (dt - tau1 - tau2)
+                 + c0 / (1 - tau2 / tau1) * np.exp(-dt / tau1))
+    return v1_next, vind_next
+
+
+def test_held_wind_is_aerodyn_v5_s_stepping_and_oye_is_aerodyn_fixed(bem):
+    """A station whose axial induction factor a(t) moves smoothly (the structure's share) while
+    the wind's speed V steps 8 -> 10 m/s at 2 s. AeroDyn v5.0.0 gives DBEMT, in each step from
+    t to t + dt, u1 = -a(t) V(t + dt) and u2 = -a(t + dt) V(t + dt): both at one wind (AeroDyn.f90
+    AD_UpdateStates, OpenFAST issue #3447); with the wind fixed, u1 = -a(t) V(t). The twin's
+    `oye` (W_qs held over each step) follows the fixed AeroDyn, its `hold_wind` (the wind's jump
+    -a V_jump kept out of the derivative term) follows v5.0.0, both to first order in dt, and
+    the two AeroDyns differ by far more than that."""
+    inflow = OyeInflow(bem.rotor)
+    B, S = inflow.shape
+    s = 10
+    tau1 = 6.0
+    tau2 = float(inflow.tau2_ratio[s]) * tau1
+    dt = 0.002
+    t = np.arange(0.0, 20.0 + dt / 2, dt)
+    wind = np.where(t < 2.0, 8.0, 10.0)
+    a = 0.33 - 0.05 * np.clip((t - 2.0) / 3.0, 0.0, 1.0) ** 2
+    aerodyn = {}
+    for rule in ("v5", "fixed"):
+        v1 = vind = -a[0] * wind[0]
+        out = [vind]
+        for n in range(len(t) - 1):
+            u1 = -a[n] * (wind[n + 1] if rule == "v5" else wind[n])
+            v1, vind = aerodyn_dbemt_step(v1, vind, u1, -a[n + 1] * wind[n + 1], tau1, tau2, dt)
+            out.append(vind)
+        aerodyn[rule] = np.array(out)
+    full = lambda x: np.full((2, B, S), x)                                             # noqa: E731
+    twin = {}
+    for rule in ("held", "oye"):
+        state = inflow.steady(full(-a[0] * wind[0]))
+        out = [state.induced[0, 0, s]]
+        for n in range(len(t) - 1):
+            if rule == "held" and n > 0 and wind[n] != wind[n - 1]:
+                state = inflow.hold_wind(state, full(-a[n - 1] * (wind[n] - wind[n - 1])))
+            state = inflow.step(state, full(-a[n] * wind[n]), tau1, dt)
+            out.append(state.induced[0, 0, s])
+        twin[rule] = np.array(out)
+    gap = np.max(np.abs(aerodyn["v5"] - aerodyn["fixed"]))
+    assert gap > 0.2                                   # m/s: k of the 0.66 m/s jump, through tau2
+    assert np.max(np.abs(twin["held"] - aerodyn["v5"])) < 0.005 * gap       # 3e-4 seen
+    assert np.max(np.abs(twin["oye"] - aerodyn["fixed"])) < 0.005 * gap     # 1e-3 seen
+    assert np.max(np.abs(twin["held"] - aerodyn["fixed"])) > 0.5 * gap
+
+
+def test_held_wind_has_no_continuous_form(bem):
+    from windtwin.errors import InputError
+
+    aero = UnsteadyBEM(bem, "oye_aerodyn5")
+    op = bem.kernel.operating_point(8.0, 1.0, 0.0)
+    aero.start(op)
+    with pytest.raises(InputError, match="aero.dynamic_inflow.*oye_aerodyn5"):
+        aero.derivatives(op, aero.states)

@@ -232,3 +232,23 @@ def test_modal_twin_processes_equal_offline_simulate(tmp_path):
     assert summary.exit_code == 0, summary.format()
     offline_bag(tmp_path / "offline.mcap", 0.5, factory=lambda c: build_twin(load_config(dict(modal, **c))))
     assert payload_digest(bag, topics) == payload_digest(tmp_path / "offline.mcap", topics)
+
+
+@pytest.mark.slow
+def test_aerodyn5_inflow_processes_equal_offline_simulate(tmp_path):
+    """`aero.dynamic_inflow: oye_aerodyn5` keeps the previous step's wind in the aero node (not a
+    state on any topic): a wind step inside the run gives the offline master's bytes."""
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.twin import build_twin
+    from windtwin_ros.bringup import run
+
+    held = {"aero": {"dynamic_inflow": "oye_aerodyn5"},
+            "wind": {"type": "step", "speed": 8.0, "final_speed": 10.0, "t_start": 0.2}}
+    bag = tmp_path / "held.mcap"
+    summary = run(dict(held, duration_s=0.5), layout="processes", record=str(bag), domain_id=domain(), echo=None)
+    assert summary.exit_code == 0, summary.format()
+    offline_bag(tmp_path / "offline.mcap", 0.5, factory=lambda c: build_twin(load_config(dict(held, **c))))
+    assert payload_digest(bag, COUPLING + ["/clock"]) == payload_digest(tmp_path / "offline.mcap", COUPLING + ["/clock"])
+    oye = dict(held, aero={"dynamic_inflow": "oye"})
+    offline_bag(tmp_path / "oye.mcap", 0.5, factory=lambda c: build_twin(load_config(dict(oye, **c))))
+    assert payload_digest(bag, COUPLING + ["/clock"]) != payload_digest(tmp_path / "oye.mcap", COUPLING + ["/clock"])

@@ -41,6 +41,17 @@ agree to O(h / tau) and AeroDyn documents its discrete and continuous forms as g
 results. A jump of W_qs moves W_int by k times the jump at once, as Oye's derivative term
 does. The start is the steady state W = W_qs, W_red = (1 - k) W_qs (DBEMT_InitStates).
 
+AeroDyn v5.0.0 as released steps the filter with the wind frozen over each step (AeroDyn.f90
+AD_UpdateStates passes the same inflow to both of BEMT's input times; OpenFAST issue #3447,
+"AD_UpdateStates discards the wind it computes", open in 2026): its derivative term sees the
+change of W_qs that the structure's motion makes within a step, never the change the wind
+makes between steps, which reaches W_int only through the first lag. `hold_wind` reproduces
+that (the value `oye_aerodyn5` of `aero.dynamic_inflow`, `windtwin.aero.unsteady`): before a
+step whose wind differs from the previous step's, W_red takes back k times the part of the
+jump of W_qs the wind made, so that W_int does not move with it. A wind step 8 -> 10 m/s on
+the NREL 5-MW shows the size of it: OpenFAST v5.0.0's rotor speed overshoots 11.6 %, the same
+OpenFAST with the one-line fix 4.95 %, the twin's `oye` 5.1 % (docs/aero.md).
+
 The loads are then computed at the filtered inductions a = -W_x / Vx, a' = W_y / Vy
 (`StationKernel.stations_at_induction`). Limit: where Vx or Vy ~ 0 (no wind; a parked rotor)
 the factor is unbounded (0 x inf, docs/aero.md), and where the filtered factors leave
@@ -126,6 +137,12 @@ class OyeInflow:
         reduced = target_red + d * c1
         induced = w_qs + (state.induced - w_qs) * c2 + d * (self._gain * (c1 - c2))
         return InflowState(reduced, induced)
+
+    def hold_wind(self, state: InflowState, wind_jump: np.ndarray) -> InflowState:
+        """The states with the part of the jump of W_qs that the wind made (wind_jump, as
+        `quasi_steady` gives it) kept out of Oye's derivative term: W_int = W_red + k W_qs does
+        not move with it (AeroDyn v5.0.0's frozen wind, module docstring)."""
+        return InflowState(state.reduced - self.k * wind_jump, state.induced)
 
     def derivatives(self, state: InflowState, w_qs: np.ndarray, tau1: float) -> InflowState:
         """dW_red/dt, dW/dt at W_qs and tau1 (the continuous form, module docstring)."""

@@ -1,7 +1,7 @@
 """The BEM with aerodynamic states, for a caller that steps in time (the twin's aero unit).
 
-`UnsteadyBEM(bem, dynamic_inflow="oye" | "off", unsteady_airfoil="off" | "hgm")` couples, per
-blade station:
+`UnsteadyBEM(bem, dynamic_inflow="oye" | "oye_aerodyn5" | "off", unsteady_airfoil="off" | "hgm")`
+couples, per blade station:
 
 - the quasi-steady solve (`WarmBEM`, warm-started from the previous call): the inductions the
   wake would settle to at the held inputs, with the static polars (as AeroDyn's BEMT, which
@@ -11,6 +11,12 @@ blade station:
   from is the velocity triangle at the filtered inductions (`StationKernel.stations_at_induction`);
   a station where the factors are unbounded (Vx or Vy ~ 0) or leave AeroDyn's bounds takes the
   quasi-steady flow (counted in `stats["quasi_steady_stations"]`);
+- `oye_aerodyn5`: the same filter stepped as AeroDyn v5.0.0 steps it, the wind frozen over each
+  step (`OyeInflow.hold_wind`, OpenFAST issue #3447): for comparing with OpenFAST v5.0.0 runs.
+  `step` then takes `held_wind`, the operating point at this step's structure and the previous
+  step's wind, when the wind changed: the station velocities there (no solve) and the previous
+  step's quasi-steady inductions give the part of the jump of W_qs that the wind's speed made at
+  the held induction factors. There is no continuous form (`derivatives` refuses it);
 - `hgm`: the Hansen-Gaunaa-Madsen unsteady airfoil model (`aero.unsteady_airfoil`, AeroDyn's
   UA_Mod 4), driven by the angle of attack and relative speed of that flow, replacing its
   static lift and drag.
@@ -40,7 +46,8 @@ from windtwin.aero.kernel import BEMResult, OperatingPoint, StationArgs, Station
 from windtwin.aero.unsteady_airfoil import UA_MODELS, HGMAirfoil
 from windtwin.errors import InputError
 
-DYNAMIC_INFLOW_MODELS = ("oye", "off")
+DYNAMIC_INFLOW_MODELS = ("oye", "oye_aerodyn5", "off")
+HELD_WIND_MODEL = "oye_aerodyn5"     # Oye's filter with AeroDyn v5.0.0's frozen wind
 UNSTEADY_AIRFOIL_MODELS = ("off",) + UA_MODELS
 INFLOW_STATE_NAMES = ("w_reduced_axial", "w_reduced_tangential", "w_axial", "w_tangential")
 AIRFOIL_STATE_NAMES = ("ua_x1", "ua_x2", "ua_x3", "ua_x4")
@@ -73,13 +80,16 @@ class UnsteadyBEM:
         self.kernel = bem.kernel
         self.shape = (bem.n_blades, bem.n_stations)
         self.solver = bem.warm_solver()
-        self.inflow = OyeInflow(bem.rotor) if dynamic_inflow == "oye" else None
+        self.inflow = OyeInflow(bem.rotor) if dynamic_inflow != "off" else None
+        self.holds_wind = dynamic_inflow == HELD_WIND_MODEL
+        self._held_factors = None       # oye_aerodyn5: the last quasi-steady (a, a'), each (B, S)
         stations = np.tile(np.arange(bem.n_stations), bem.n_blades)    # flat, blade-major
         self.airfoil = HGMAirfoil(bem.polars, stations, bem.kernel.chord) if unsteady_airfoil != "off" else None
         self.states = AeroStates(None, None)
         self.stats = {"steps": 0, "quasi_steady_stations": 0}
         self._compiled = None
-        if self.solver.tables is not None and self.inflow is not None and self.airfoil is None:
+        if self.solver.tables is not None and self.inflow is not None and self.airfoil is None \
+                and not self.holds_wind:
             self._compiled = CompiledStep(self)
 
     # -- the states as numbers --------------------------------------------------------------
@@ -124,27 +134,43 @@ class UnsteadyBEM:
         args = self.kernel.inflow(op)
         qs = self.solver.solve_flow(args)
         inflow = self.inflow.steady(self._quasi_steady(args, qs)) if self.inflow else None
+        if self.holds_wind:
+            self._held_factors = (qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
         airfoil = None
         if self.airfoil:
             airfoil = self.airfoil.steady(qs.phi - args.theta, qs.cl)
         self.states = AeroStates(inflow, airfoil)
         return self._result(op, args, self.states, lambda: qs)
 
-    def step(self, op: OperatingPoint, h: float) -> BEMResult:
-        """Advance the states over h with op held; the loads at the new states (module docstring)."""
+    def step(self, op: OperatingPoint, h: float, held_wind: OperatingPoint | None = None) -> BEMResult:
+        """Advance the states over h with op held; the loads at the new states (module docstring).
+        held_wind (`oye_aerodyn5` only; ignored otherwise): op with the previous step's wind,
+        given when the wind changed."""
         self.stats["steps"] += 1
         if not (self.inflow or self.airfoil):
             return self.solver.solve_point(op)
         if self._compiled is not None and self.solver.started:
             return self._compiled.step(op, h)
-        args = self.kernel.inflow(op)
-        return self.advance(op, args, self.solver.solve_flow(args), h)
+        wind_jump = None
+        if held_wind is not None and self.holds_wind and self._held_factors is not None:
+            held = self.kernel.inflow(held_wind)         # first: op's Reynolds numbers stay set
+            args = self.kernel.inflow(op)
+            wind_jump = self.inflow.quasi_steady(args.vx - held.vx, args.vy - held.vy, *self._held_factors)
+        else:
+            args = self.kernel.inflow(op)
+        return self.advance(op, args, self.solver.solve_flow(args), h, wind_jump)
 
-    def advance(self, op: OperatingPoint, args: StationArgs, qs: StationFlow, h: float) -> BEMResult:
-        """`step` after the quasi-steady solve qs at args: the states advanced over h, the loads."""
+    def advance(self, op: OperatingPoint, args: StationArgs, qs: StationFlow, h: float,
+                wind_jump: np.ndarray | None = None) -> BEMResult:
+        """`step` after the quasi-steady solve qs at args: the states advanced over h, the loads.
+        wind_jump: the part of the jump of W_qs the wind made (`OyeInflow.hold_wind`), or None."""
         inflow = self.states.inflow
         if self.inflow:
             w_qs = self._quasi_steady(args, qs)
+            if self.holds_wind:
+                if wind_jump is not None:
+                    inflow = self.inflow.hold_wind(inflow, wind_jump)
+                self._held_factors = (qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
             tau1 = self.inflow.time_constant(qs.a.reshape(self.shape), args.vx)
             inflow = self.inflow.step(inflow, w_qs, tau1, h)
             _, _, regular = self.inflow.factors(inflow, args.vx, args.vy)
@@ -167,6 +193,10 @@ class UnsteadyBEM:
 
     def derivatives(self, op: OperatingPoint, states: AeroStates) -> np.ndarray:
         """d(state_vector)/dt at op and the states (the continuous form)."""
+        if self.holds_wind:
+            raise InputError("aero.dynamic_inflow", self.dynamic_inflow,
+                             "oye or off: AeroDyn v5.0.0's frozen wind is a property of its time "
+                             "steps and has no continuous form (the monolithic reference)")
         args = self.kernel.inflow(op)
         qs = self.solver.solve_flow(args)
         parts = []

@@ -199,7 +199,8 @@ class ControllerUnit(Subsystem):
 class AeroUnit(Subsystem):
     """BEM aerodynamics: element forces, rotor torque and thrust from the held inputs.
 
-    dynamic_inflow "oye" (Oye's model as AeroDyn's DBEMT) or "off" (quasi-steady), and
+    dynamic_inflow "oye" (Oye's model as AeroDyn's DBEMT), "oye_aerodyn5" (the same stepped
+    with the wind frozen over each step, as AeroDyn v5.0.0 does) or "off" (quasi-steady), and
     unsteady_airfoil "off" or "hgm" (`windtwin.aero.unsteady`): with either on, the unit has
     states (the induced velocities and the airfoil states of every blade station), which
     `do_step` advances with the inputs held; with both off it has none and its outputs follow
@@ -262,6 +263,7 @@ class AeroUnit(Subsystem):
         self.solver = self.dynamics.solver
         self.state_names = self.dynamics.state_names()
         self._continuous = None
+        self._last_wind = None      # (t, wind_speed) of the previous step, for oye_aerodyn5
         self.initial_inputs = {k: np.asarray(v, dtype=float) for k, v in (initial_inputs or {}).items()}
         self._y: dict[str, np.ndarray] = {}
         if self.initial_inputs:
@@ -307,7 +309,16 @@ class AeroUnit(Subsystem):
 
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
-        self._y = self._pack(self.dynamics.step(self._operating_point(u, t_ns * NS), h_ns * NS))
+        t = t_ns * NS
+        op = self._operating_point(u, t)
+        held = None
+        if self.dynamics.holds_wind:
+            wind = (t if self.station_inflow.field is not None else None, float(u["wind_speed"][0]))
+            if self._last_wind is not None and wind != self._last_wind:
+                t_last = t if wind[0] is None else self._last_wind[0]
+                held = self._operating_point({**u, "wind_speed": np.array([self._last_wind[1]])}, t_last)
+            self._last_wind = wind
+        self._y = self._pack(self.dynamics.step(op, h_ns * NS, held))
 
     # -- the continuous form, with its own warm solver: the reference must not share the twin's
     def _reference(self):
