@@ -12,8 +12,9 @@ from its trimmed start, with the `static` controller (the baseline's torque law,
 What the runs show (docs/aero.md, "Against OpenFAST"): OpenFAST v5.0.0's overshoot of 13 % and
 16 % is mostly its frozen wind, which keeps the wind's jump out of Oye's derivative term; with
 the fix OpenFAST overshoots 5.4 % and 7.0 %, as the twin's `oye` does (5.1 %, 6.4 %). The
-twin's `oye_aerodyn5` steps the same filter with AeroDyn v5.0.0's frozen wind and overshoots
-as the reference does. Compared: the overshoot of rotor speed and electrical power over their
+twin's `oye_aerodyn5` steps the same filter with AeroDyn v5.0.0's frozen wind; with
+`unsteady_airfoil: bl_steady` (UA_Mod 3's steady coefficients) the twin runs the deck's aero as
+OpenFAST v5.0.0 does and overshoots as the reference does. Compared: the overshoot of rotor speed and electrical power over their
 final value, (peak - final) / (final - initial), and the time of the peak after the step;
 OpenFAST's figures are computed from its files the same way.
 """
@@ -74,11 +75,11 @@ def openfast_windfix():
     return responses(columns("step_8_10_baseline_vs_windfix"))
 
 
-def twin_step(dynamic_inflow: str) -> dict:
+def twin_step(dynamic_inflow: str, unsteady_airfoil: str = "off") -> dict:
     config = load_config({
         "wind": {"type": "file", "format": "hh", "path": str(REFERENCE / "step_8_10.hh")},
         "controller": {"type": "static", "pitch_deg": 0.0},
-        "aero": {"dynamic_inflow": dynamic_inflow},
+        "aero": {"dynamic_inflow": dynamic_inflow, "unsteady_airfoil": unsteady_airfoil},
         "duration_s": 120.0,
     })
     result, twin = simulate(config, None)
@@ -101,8 +102,10 @@ def twin_oye():
 
 
 @pytest.fixture(scope="module")
-def twin_aerodyn5():
-    return twin_step("oye_aerodyn5")
+def twin_as_openfast_v5():
+    """The deck's aero as OpenFAST v5.0.0 runs it: its DBEMT stepping and its UA_Mod 3's steady
+    airfoil coefficients (`bl_steady`, tests/test_aero_bl_steady.py)."""
+    return twin_step("oye_aerodyn5", "bl_steady")
 
 
 def assert_overshoots_as(ours: dict, theirs: dict) -> None:
@@ -123,21 +126,18 @@ def test_the_frozen_wind_makes_most_of_openfast_s_overshoot(openfast, openfast_w
 
 
 @pytest.mark.slow
-def test_oye_overshoots_as_openfast_with_aerodyn_fixed(openfast_windfix, twin_oye):
-    assert_overshoots_as(twin_oye, openfast_windfix)
+def test_oye_overshoots_as_openfast_with_aerodyn_fixed(twin_oye):
+    """The twin's default aero (Oye's model, static airfoil tables) against OpenFAST with the
+    frozen wind fixed and UA_Mod 0, the same models: 5.1 % and 6.4 % against 4.95 % and 6.1 %."""
+    assert_overshoots_as(twin_oye, responses(columns("step_8_10_baseline_vs_ua0_windfix")))
 
 
 @pytest.mark.slow
-def test_oye_aerodyn5_overshoots_as_openfast_v5(openfast, twin_aerodyn5):
-    """The issue's target against the shared reference, with AeroDyn v5.0.0's stepping."""
-    assert_overshoots_as(twin_aerodyn5, openfast)
-
-
-@pytest.mark.slow
-def test_oye_aerodyn5_overshoots_as_openfast_v5_without_unsteady_airfoil(twin_aerodyn5):
-    """The same against OpenFAST v5.0.0 with UA_Mod 0 (11.6 %, 14.9 %), whose steady state the
-    twin's meets (test_openfast_steady.py)."""
-    assert_overshoots_as(twin_aerodyn5, responses(columns("step_8_10_baseline_vs_ua0")))
+def test_the_deck_as_openfast_v5_runs_it_overshoots_as_the_reference(openfast, twin_as_openfast_v5):
+    """The issue's target against the shared reference: 12.8 % and 16.1 %, peaks 18.4 and 18.3 s
+    after the step, against 12.6 % and 16.0 %, 16.9 and 17.6 s; final rotor speed within 0.5 %."""
+    assert_overshoots_as(twin_as_openfast_v5, openfast)
+    assert twin_as_openfast_v5["rpm"]["final"] == pytest.approx(openfast["rpm"]["final"], rel=0.005)
 
 
 @pytest.mark.slow

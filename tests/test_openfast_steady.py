@@ -2,19 +2,18 @@
 
 Reference: `tests/data/openfast_nrel5mw/steady_8_baseline_vs.tsv` (SOURCE.md there: AeroDyn 15
 with BEMT, DBEMT, UA_Mod 3 and tower potential flow; ElastoDyn; ServoDyn's variable-speed law
-with the baseline constants, pitch 0), means over 60-120 s. The twin runs its default aero
-(per-blade inflow with the tilt skew and the tower's potential flow, Oye's dynamic inflow)
-from its trimmed start with the `static` controller (the same torque law, pitch held at 0).
+with the baseline constants, pitch 0), means over 60-120 s. The twin runs from its trimmed
+start with the `static` controller (the same torque law, pitch held at 0), per-blade inflow
+with the tilt skew and the tower's potential flow, Oye's dynamic inflow.
 
-Issue 10 asks for the power within 3 % and the rotor speed within 1 %. The twin is +6.5 % and
-+2.1 %: its aerodynamic torque at OpenFAST's own operating point (8 m/s, 8.955 rpm, pitch 0)
-is 6.5 % above OpenFAST's shaft torque (RotTorq, which in the mean equals the aerodynamic
-torque), and under the K omega^2 law that excess settles the rotor faster. The cause, measured
-with OpenFAST built here (tests/data/openfast_nrel5mw/SOURCE.md): the deck's unsteady airfoil
-model (UA_Mod 3) takes 5.6 % off the steady torque; with UA_Mod 0 OpenFAST's torque is the
-twin's within 0.8 %, and the issue's targets hold against that run (the last test). Against the
-deck as it is, the tests assert the honest bounds and the issue's targets as strict expected
-failures, so that closing the gap shows up as a failing XPASS to be turned into a plain test.
+With the static airfoil tables (the default) the twin is +6.5 % in power and +2.1 % in rotor
+speed: the deck's unsteady airfoil model (UA_Mod 3) takes 5.6 % off OpenFAST's steady torque
+(SOURCE.md), because the deck's airfoil files give UA constants whose attached-flow line lies
+below their tables (OpenFAST r-test issue #20). Against OpenFAST with UA_Mod 0 the default
+meets the issue's targets; with `aero.unsteady_airfoil: bl_steady` (the steady state of
+AeroDyn's B-L model with the files' constants, tests/test_aero_bl_steady.py) the twin meets
+them against the deck as it is: torque at OpenFAST's operating point within 0.01 %, power
+-0.2 %, rotor speed +0.1 %.
 """
 
 from __future__ import annotations
@@ -48,9 +47,8 @@ def openfast() -> dict:
     return openfast_means(REFERENCE)
 
 
-@pytest.fixture(scope="module")
-def twin() -> dict:
-    config = load_config({"wind": {"type": "steady", "speed": 8.0},
+def twin_steady(unsteady_airfoil: str) -> dict:
+    config = load_config({"wind": {"type": "steady", "speed": 8.0}, "aero": {"unsteady_airfoil": unsteady_airfoil},
                           "controller": {"type": "static", "pitch_deg": 0.0}, "duration_s": 90.0})
     result, _ = simulate(config, None)
     assert result.stopped is None
@@ -58,6 +56,16 @@ def twin() -> dict:
     rpm = result.series("drivetrain", "rotor_speed") * 30.0 / np.pi
     return {"rpm": float(rpm[keep].mean()),
             "power_w": float(result.series("controller", "electrical_power")[keep].mean())}
+
+
+@pytest.fixture(scope="module")
+def twin() -> dict:
+    return twin_steady("off")
+
+
+@pytest.fixture(scope="module")
+def twin_bl() -> dict:
+    return twin_steady("bl_steady")
 
 
 def relative(ours: float, theirs: float) -> float:
@@ -70,14 +78,19 @@ def test_the_reference_figures_are_source_md_s(openfast):
 
 
 def test_aero_torque_at_openfast_s_operating_point(openfast):
-    """The twin's BEM at OpenFAST's mean operating point, against RotTorq: +6.5 % (bound 7 %)."""
+    """The twin's BEM at OpenFAST's mean operating point, against RotTorq: +6.5 % with the
+    static tables (bound 7 %), within 0.1 % with `bl_steady` (0.003 % measured)."""
     from windtwin.aero import BEM
+    from windtwin.aero.unsteady import UnsteadyBEM
     from windtwin.turbine import load
 
     bem = BEM(load("nrel5mw"), n_elements=3)
     res = bem.solve(8.0, openfast["rpm"] * np.pi / 30.0, 0.0)
     gap = relative(res.torque, openfast["shaft_torque_nm"])
     assert 0.0 < gap < 0.07
+    op = bem.kernel.operating_point(8.0, openfast["rpm"] * np.pi / 30.0, 0.0)
+    steady = UnsteadyBEM(bem, "off", "bl_steady").start(op)
+    assert abs(relative(steady.torque, openfast["shaft_torque_nm"])) < 1e-3
 
 
 @pytest.mark.slow
@@ -87,11 +100,10 @@ def test_steady_power_and_speed_within_the_honest_bounds(openfast, twin):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 10's targets (power 3 %, rotor speed 1 %): the 6.5 % "
-                                       "aerodynamic torque gap is not closed (module docstring)")
-def test_steady_power_and_speed_within_the_issue_s_targets(openfast, twin):
-    assert abs(relative(twin["power_w"], openfast["power_w"])) < 0.03
-    assert abs(relative(twin["rpm"], openfast["rpm"])) < 0.01
+def test_steady_power_and_speed_within_the_issue_s_targets(openfast, twin_bl):
+    """With the deck's unsteady-airfoil steady state (`bl_steady`): -0.2 % and +0.1 %."""
+    assert abs(relative(twin_bl["power_w"], openfast["power_w"])) < 0.03
+    assert abs(relative(twin_bl["rpm"], openfast["rpm"])) < 0.01
 
 
 @pytest.mark.slow

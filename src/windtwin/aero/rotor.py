@@ -143,7 +143,8 @@ class RotorStations:
     """Stations, polars, lumped elements and quadrature weights of one rotor (module docstring).
 
     Attributes: turbine, edges (n_elements + 1,), n_elements, n_blades, r_hub, r_tip, cone,
-    tilt (rad), r, chord, twist (n_stations,), n_stations, polars (`StationPolars`), r_disk
+    tilt (rad), r, chord, twist (n_stations,), n_stations, blends (per station the airfoils and
+    their weights), polars (`StationPolars`), r_disk
     (R cos(cone)), area (pi r_disk^2), blade_azimuth_offsets (2 pi b / B).
     """
 
@@ -163,6 +164,7 @@ class RotorStations:
         self.cone, self.tilt = cone_and_tilt(turbine)
         self.r, self.chord, self.twist, blends = _stations(turbine, self.r_hub, self.r_tip, n_stations)
         self.n_stations = len(self.r)
+        self.blends = blends          # per station: [(weight, Airfoil)]
         self.polars = StationPolars(blends, cd_max=cd_max)
         self.r_disk = self.r_tip * np.cos(self.cone)
         self.area = np.pi * self.r_disk ** 2

@@ -1,6 +1,6 @@
 """The BEM with aerodynamic states, for a caller that steps in time (the twin's aero unit).
 
-`UnsteadyBEM(bem, dynamic_inflow="oye" | "oye_aerodyn5" | "off", unsteady_airfoil="off" | "hgm")`
+`UnsteadyBEM(bem, dynamic_inflow="oye" | "oye_aerodyn5" | "off", unsteady_airfoil="off" | "hgm" | "bl_steady")`
 couples, per blade station:
 
 - the quasi-steady solve (`WarmBEM`, warm-started from the previous call): the inductions the
@@ -17,6 +17,9 @@ couples, per blade station:
   step's wind, when the wind changed: the station velocities there (no solve) and the previous
   step's quasi-steady inductions give the part of the jump of W_qs that the wind's speed made at
   the held induction factors. There is no continuous form (`derivatives` refuses it);
+- `bl_steady`: the steady state of AeroDyn's Beddoes-Leishman models (UA_Mod 2, 3) with the
+  airfoil files' constants (`aero.bl_steady`): no states; the loads' lift and drag where the
+  table rises above the files' attached-flow line are that line's;
 - `hgm`: the Hansen-Gaunaa-Madsen unsteady airfoil model (`aero.unsteady_airfoil`, AeroDyn's
   UA_Mod 4), driven by the angle of attack and relative speed of that flow, replacing its
   static lift and drag.
@@ -41,6 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from windtwin.aero.bl_steady import BLSteady
 from windtwin.aero.dynamic_inflow import InflowState, OyeInflow
 from windtwin.aero.kernel import BEMResult, OperatingPoint, StationArgs, StationFlow
 from windtwin.aero.unsteady_airfoil import UA_MODELS, HGMAirfoil
@@ -48,7 +52,8 @@ from windtwin.errors import InputError
 
 DYNAMIC_INFLOW_MODELS = ("oye", "oye_aerodyn5", "off")
 HELD_WIND_MODEL = "oye_aerodyn5"     # Oye's filter with AeroDyn v5.0.0's frozen wind
-UNSTEADY_AIRFOIL_MODELS = ("off",) + UA_MODELS
+BL_STEADY = "bl_steady"          # AeroDyn B-L's steady state with the files' constants (aero.bl_steady)
+UNSTEADY_AIRFOIL_MODELS = ("off",) + UA_MODELS + (BL_STEADY,)
 INFLOW_STATE_NAMES = ("w_reduced_axial", "w_reduced_tangential", "w_axial", "w_tangential")
 AIRFOIL_STATE_NAMES = ("ua_x1", "ua_x2", "ua_x3", "ua_x4")
 
@@ -84,12 +89,13 @@ class UnsteadyBEM:
         self.holds_wind = dynamic_inflow == HELD_WIND_MODEL
         self._held_factors = None       # oye_aerodyn5: the last quasi-steady (a, a'), each (B, S)
         stations = np.tile(np.arange(bem.n_stations), bem.n_blades)    # flat, blade-major
-        self.airfoil = HGMAirfoil(bem.polars, stations, bem.kernel.chord) if unsteady_airfoil != "off" else None
+        self.airfoil = HGMAirfoil(bem.polars, stations, bem.kernel.chord) if unsteady_airfoil == "hgm" else None
+        self.steady_airfoil = BLSteady(bem.rotor) if unsteady_airfoil == BL_STEADY else None
         self.states = AeroStates(None, None)
         self.stats = {"steps": 0, "quasi_steady_stations": 0}
         self._compiled = None
         if self.solver.tables is not None and self.inflow is not None and self.airfoil is None \
-                and not self.holds_wind:
+                and not self.holds_wind and self.steady_airfoil is None:
             self._compiled = CompiledStep(self)
 
     # -- the states as numbers --------------------------------------------------------------
@@ -130,7 +136,7 @@ class UnsteadyBEM:
     def start(self, op: OperatingPoint) -> BEMResult:
         """Solve at op and put every state at rest there; the loads."""
         if not (self.inflow or self.airfoil):
-            return self.solver.solve_point(op)
+            return self._stateless(op)
         args = self.kernel.inflow(op)
         qs = self.solver.solve_flow(args)
         inflow = self.inflow.steady(self._quasi_steady(args, qs)) if self.inflow else None
@@ -148,7 +154,7 @@ class UnsteadyBEM:
         given when the wind changed."""
         self.stats["steps"] += 1
         if not (self.inflow or self.airfoil):
-            return self.solver.solve_point(op)
+            return self._stateless(op)
         if self._compiled is not None and self.solver.started:
             return self._compiled.step(op, h)
         wind_jump = None
@@ -187,7 +193,7 @@ class UnsteadyBEM:
         quasi-steady solve runs only where a station needs it."""
         states = self.states if states is None else states
         if not (self.inflow or self.airfoil):
-            return self.solver.solve_point(op)
+            return self._stateless(op)
         args = self.kernel.inflow(op)
         return self._result(op, args, states, lambda: self.solver.solve_flow(args))
 
@@ -231,7 +237,19 @@ class UnsteadyBEM:
         if self.airfoil:
             cl, cd = self.airfoil.coefficients(states.airfoil, flow.phi - args.theta, flow.W, flow.cl, flow.cd)
             flow = with_coefficients(flow, cl, cd)
+        if self.steady_airfoil:
+            flow = with_coefficients(flow, *self.steady_airfoil.coefficients(flow.phi - args.theta, flow.cl, flow.cd))
         return self.kernel.rotor_result(op, args, flow)
+
+    def _stateless(self, op: OperatingPoint) -> BEMResult:
+        """Without states: the warm quasi-steady solve, its loads with `bl_steady`'s coefficients
+        when that model is on."""
+        if self.steady_airfoil is None:
+            return self.solver.solve_point(op)
+        with np.errstate(all="ignore"):
+            args = self.kernel.inflow(op)
+            qs = self.solver.solve_flow(args)
+            return self._result(op, args, AeroStates(None, None), lambda: qs, qs)
 
 
 class CompiledStep:

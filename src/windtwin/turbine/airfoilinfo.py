@@ -28,6 +28,7 @@ def read_airfoilinfo(path: str | Path, name: str | None = None) -> Airfoil:
     polars = []
     for _ in range(n_tables):
         re_millions = fast.float("Re")
+        ua = _ua_constants(fast)
         rows, first = fast.table("NumAlf", 3)
         alpha = np.radians(rows[:, 0])
         steps = np.diff(alpha)
@@ -37,8 +38,30 @@ def read_airfoilinfo(path: str | Path, name: str | None = None) -> Airfoil:
                              where=fast.where(first + bad))
         cm = rows[:, 3] if rows.shape[1] > 3 else np.zeros_like(alpha)
         polars.append(Polar(alpha=alpha, cl=rows[:, 1].copy(), cd=rows[:, 2].copy(),
-                            cm=cm.copy(), re=re_millions * 1e6))
+                            cm=cm.copy(), re=re_millions * 1e6, **ua))
     header = next((line.lstrip("! ").strip() for line in fast.lines[1:4]
                    if line.startswith("!") and "---" not in line), "")
     return Airfoil(name=name or Path(path).stem, polars=polars,
                    source=f"AirfoilInfo file {Path(path).name}: {header}"[:300])
+
+
+def _ua_constants(fast: FastFile) -> dict:
+    """The table's alpha0 (to rad), C_nalpha and Cd0 when its InclUAdata is True, all three are
+    numbers (a "Default" leaves them to AeroDyn's own fit: not read) and C_nalpha > 0 (the
+    deck's cylinders give 0: no lift to model); the cursor is kept."""
+    start = fast.cursor
+    end = fast.find("NumAlf", start)
+    fast.cursor = start
+    found = fast.find("InclUAdata", start, required=False)
+    constants = {}
+    if found is not None and found < end and fast.bool("InclUAdata", start):
+        raw = {key: fast.raw(key, start)[0] for key in ("alpha0", "C_nalpha", "Cd0")}
+        try:
+            values = {key: float(token) for key, token in raw.items()}
+        except ValueError:
+            values = None
+        if values is not None and all(np.isfinite(v) for v in values.values()) and values["C_nalpha"] > 0:
+            constants = {"ua_alpha0": float(np.radians(values["alpha0"])), "ua_cn_alpha": values["C_nalpha"],
+                         "ua_cd0": values["Cd0"]}
+    fast.cursor = start
+    return constants

@@ -17,7 +17,10 @@ class Polar:
     """One airfoil polar table: coefficients against angle of attack (rad, increasing).
 
     re: Reynolds number of the table (0 if unknown); thickness: relative thickness t/c
-    (0 if unknown). cm may be all zeros when the source gives none.
+    (0 if unknown). cm may be all zeros when the source gives none. ua_alpha0 (rad),
+    ua_cn_alpha (1/rad), ua_cd0: the table's unsteady-aerodynamics constants alpha0, C_nalpha
+    and Cd0 as an AeroDyn AirfoilInfo file gives them (None where the source gives none; used
+    by `aero.unsteady_airfoil: bl_steady`).
     """
 
     alpha: np.ndarray
@@ -25,6 +28,13 @@ class Polar:
     cd: np.ndarray
     cm: np.ndarray
     re: float = 0.0
+    ua_alpha0: float | None = None
+    ua_cn_alpha: float | None = None
+    ua_cd0: float | None = None
+
+    @property
+    def has_ua(self) -> bool:
+        return None not in (self.ua_alpha0, self.ua_cn_alpha, self.ua_cd0)
 
 
 @dataclass

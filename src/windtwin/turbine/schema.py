@@ -109,6 +109,10 @@ POLAR_FIELDS: dict[str, Field] = {
     "cl": Field("-", "array", "any", "lift coefficient", bound="lift_coefficient"),
     "cd": Field("-", "array", ">=0", "drag coefficient", bound="drag_coefficient"),
     "cm": Field("-", "array", "any", "pitching-moment coefficient (zeros if not given)", bound="moment_coefficient"),
+    "ua_alpha0": Field("rad", "float", "any", "AeroDyn UA constant alpha0, zero-lift angle", False, bound="angle_rad"),
+    "ua_cn_alpha": Field("1/rad", "float", ">0", "AeroDyn UA constant C_nalpha, normal-force slope", False),
+    "ua_cd0": Field("-", "float", ">=0", "AeroDyn UA constant Cd0, drag at zero lift", False,
+                    bound="drag_coefficient"),
 }
 
 SAME_LENGTH = {

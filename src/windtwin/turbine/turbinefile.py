@@ -103,7 +103,9 @@ def _top_fields(turbine: Turbine, dt, op) -> dict:
                 "source": af.source,
                 "polars": [
                     {"re": float(p.re), "alpha": _floats(p.alpha), "cl": _floats(p.cl),
-                     "cd": _floats(p.cd), "cm": _floats(p.cm)}
+                     "cd": _floats(p.cd), "cm": _floats(p.cm),
+                     **({"ua_alpha0": float(p.ua_alpha0), "ua_cn_alpha": float(p.ua_cn_alpha),
+                         "ua_cd0": float(p.ua_cd0)} if p.has_ua else {})}
                     for p in af.polars
                 ],
             }
@@ -128,7 +130,9 @@ def from_dict(data: dict, where: str = "") -> Turbine:
             thickness=float(entry.get("thickness", 0.0)),
             source=str(entry.get("source", "")),
             polars=[Polar(alpha=arr(p["alpha"]), cl=arr(p["cl"]), cd=arr(p["cd"]), cm=arr(p["cm"]),
-                          re=float(p.get("re", 0.0))) for p in entry["polars"]],
+                          re=float(p.get("re", 0.0)),
+                          **{k: float(p[k]) for k in ("ua_alpha0", "ua_cn_alpha", "ua_cd0") if k in p})
+                    for p in entry["polars"]],
         )
         for name, entry in data["airfoils"].items()
     }

@@ -133,7 +133,8 @@ class AeroSection(Section):
     """`aero:` the aerodynamic states of the aero unit (docs/aero.md): Oye's dynamic inflow
     (`oye`, AeroDyn's DBEMT; `oye_aerodyn5`, the same with AeroDyn v5.0.0's frozen wind; `off`:
     quasi-steady BEM) and unsteady airfoil aerodynamics
-    (`off`, or `hgm`: the Hansen-Gaunaa-Madsen 4-state model, AeroDyn's UA_Mod 4); the inflow
+    (`off`, or `hgm`: the Hansen-Gaunaa-Madsen 4-state model, AeroDyn's UA_Mod 4, or `bl_steady`:
+    the steady state of AeroDyn's UA_Mod 3 with the airfoil files' constants); the inflow
     (`per_blade`: each blade at its azimuth with shear, tilt skew, tower potential flow and
     full fields; `rotor_effective`: the paper's uniform wind) and `tower_potential`."""
 
