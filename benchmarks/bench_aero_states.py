@@ -10,7 +10,10 @@ shared machine falls on all of them alike:
 - `+tower`: and the tower's potential flow;
 - `+shear`: and the power-law shear (exponent 0.2);
 - `+oye`: and Oye's dynamic inflow (the default run: per_blade, tower, oye, no shear);
-- `+hgm`: and the HGM unsteady airfoil model.
+- `+hgm`: and the HGM unsteady airfoil model;
+- `+aerodyn5`: `+oye` with AeroDyn v5.0.0's frozen-wind stepping (`oye_aerodyn5`: the wind
+  changes every step here, so every step pays its extra station-velocity evaluation);
+- `+bl_steady`: `+oye` with UA_Mod 3's steady coefficients (`bl_steady`).
 
 Prints steps per CPU second of the process (time.process_time around the run, less sensitive
 to the other jobs of a shared machine than the wall clock) per round, the median, the ratio to
@@ -37,6 +40,9 @@ VARIANTS = {
     "+oye": ({"dynamic_inflow": "oye", "inflow": "per_blade", "tower_potential": True}, 0.2),
     "+hgm": ({"dynamic_inflow": "oye", "unsteady_airfoil": "hgm", "inflow": "per_blade",
               "tower_potential": True}, 0.2),
+    "+aerodyn5": ({"dynamic_inflow": "oye_aerodyn5", "inflow": "per_blade", "tower_potential": True}, 0.2),
+    "+bl_steady": ({"dynamic_inflow": "oye", "unsteady_airfoil": "bl_steady", "inflow": "per_blade",
+                   "tower_potential": True}, 0.2),
 }
 
 
