@@ -131,3 +131,38 @@ def test_with_the_hub_wind_the_rosco_rotor_holds_its_speed():
     result, _ = simulate(config, None)
     rpm = result.series("drivetrain", "rotor_speed") * 30.0 / np.pi
     assert 8.85 < rpm.min() and rpm.max() < 9.40
+
+
+@pytest.mark.slow
+def test_the_deck_as_openfast_v5_runs_it_follows_openfast_with_rosco():
+    """Issue 10's time histories: the 8 -> 10 m/s step with ROSCO's DISCON, the twin running the
+    deck's aero as OpenFAST v5.0.0 does (`oye_aerodyn5`, `bl_steady`: docs/aero.md, "Against
+    OpenFAST"), against OpenFAST v5.0.0 + ROSCO from the same start
+    (tests/data/openfast_nrel5mw/step_8_10_rosco.tsv). Over 40-120 s the rotor speeds differ by
+    0.024 rpm RMS and the powers by 29 kW RMS (the default aero: 0.21 rpm, 170 kW); peaks
+    12.03 against 12.05 rpm, 3705 against 3691 kW."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.runs import simulate
+
+    reference = Path(__file__).parent / "data" / "openfast_nrel5mw"
+    names = (reference / "step_8_10_rosco.tsv").read_text().splitlines()[0].split("\t")
+    data = np.loadtxt(reference / "step_8_10_rosco.tsv", skiprows=2)
+    openfast = {name.strip(): data[:, i] for i, name in enumerate(names)}
+    config = load_config({"wind": {"type": "file", "format": "hh", "path": str(reference / "step_8_10.hh")},
+                          "controller": {"type": "discon"}, "duration_s": 120.0,
+                          "aero": {"dynamic_inflow": "oye_aerodyn5", "unsteady_airfoil": "bl_steady"}})
+    result, _ = simulate(config, None)
+    assert result.stopped is None
+    t = result.t
+    window = t >= 40.0
+    ours = {"RotSpeed": result.series("drivetrain", "rotor_speed") * 30.0 / np.pi,
+            "GenPwr": result.series("controller", "electrical_power") / 1e3}
+    for column, rms_bound, peak_rel in (("RotSpeed", 0.05, 0.01), ("GenPwr", 50.0, 0.02)):
+        theirs = np.interp(t, openfast["Time"], openfast[column])
+        rms = float(np.sqrt(np.mean((ours[column][window] - theirs[window]) ** 2)))
+        assert rms < rms_bound, (column, rms)
+        assert ours[column][t > 50.0].max() == pytest.approx(theirs[t > 50.0].max(), rel=peak_rel), column
