@@ -358,3 +358,34 @@ def test_with_sros2_enforced_a_node_refuses_to_start_without_security_plugins(tm
                             capture_output=True, text=True, timeout=60, env=env)
     assert result.returncode != 0
     assert "security" in (result.stdout + result.stderr).lower()
+
+
+def test_a_teardown_that_holds_the_gil_still_ends_by_its_alarm():
+    """rclpy's destroy_node can busy-wait holding the GIL, so exit_after's timer thread never
+    runs (a clean-clone CI run hung 12 min so): the SIGALRM backstop ends the process anyway.
+    Here the main thread holds the GIL in one long C call (sum over a huge range)."""
+    from windtwin_ros.node import DESTROY_LIMIT_S, TEARDOWN_ALARM_S, TEARDOWN_SIGNAL
+
+    started = time.monotonic()
+    result = subprocess.run([sys.executable, "-c", "from windtwin_ros.node import exit_after; "
+                             "exit_after(0.2, 0); sum(range(10**13))"], capture_output=True, timeout=60)
+    took = time.monotonic() - started
+    assert result.returncode == -TEARDOWN_SIGNAL, result.stderr
+    assert took < 1 + TEARDOWN_ALARM_S + 10 and DESTROY_LIMIT_S > 0
+    # while the GIL is free the timer ends it first, with the run's own code
+    result = subprocess.run([sys.executable, "-c", "import time; from windtwin_ros.node import exit_after; "
+                             "exit_after(0.2, 7); time.sleep(30)"], capture_output=True, timeout=60)
+    assert result.returncode == 7
+
+
+def test_a_node_ended_by_its_teardown_alarm_does_not_fail_the_run():
+    from windtwin_ros.bringup import TEARDOWN_SIGNAL, _exit_code
+
+    class Ended:
+        def __init__(self, code):
+            self.returncode = code
+
+    finished = {"/wt1/aero": Ended(0), "/wt1/wind": Ended(-TEARDOWN_SIGNAL)}
+    assert _exit_code(finished, [], {}) == 0
+    assert _exit_code({**finished, "/wt1/rotor": Ended(4)}, [], {}) == 4
+    assert _exit_code({"/wt1/wind": Ended(-signal.SIGKILL)}, [], {}) == 4

@@ -45,6 +45,10 @@ from windtwin_ros.control import CONTROL_TOPIC, pacer_role
 from windtwin_ros.dds import PROFILE_VARIABLE
 from windtwin_ros.params import PLAN_ON_STDIN
 
+# A node process that ends by this signal had finished its run and hung in rclpy's teardown
+# (`windtwin_ros.node.exit_after`); the same value as node.TEARDOWN_SIGNAL, without importing rclpy.
+TEARDOWN_SIGNAL = signal.SIGALRM
+
 if TYPE_CHECKING:
     from windtwin.cosim.config import RunConfig
 
@@ -509,7 +513,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             for name, proc in children.items():
                 if name not in codes and proc.poll() is not None:
                     codes[name] = proc.returncode
-                    if proc.returncode != 0:
+                    if proc.returncode == -TEARDOWN_SIGNAL:
+                        print(f"windtwin up: note: node {name} finished its run but hung in rclpy's teardown; "
+                              f"its teardown alarm ended it", file=sys.stderr)
+                    elif proc.returncode != 0:
                         faults.report(f"node {name} {_how(proc.returncode)} at t = {t_sim:.3f} s", _namespace(name))
             for name, node in local_names:
                 if name not in codes and node.future.done():
@@ -570,11 +577,14 @@ def _exit_code(children: dict, local_nodes: list, statuses: dict, stopped: set[s
     """The run's status from its nodes' (the bring-up's own stop is decided before): tampered 5
     before refused 2 (configurations differ) before rejected input 3 before stalled 4 before a
     node stopped by a signal 130. The nodes
-    the bring-up stopped itself to isolate a faulty turbine do not count (its fault does)."""
+    the bring-up stopped itself to isolate a faulty turbine do not count (its fault does), nor does
+    a node process ended by its teardown alarm (TEARDOWN_SIGNAL: its run was over; a fault in it
+    was reported by its diagnostics)."""
     def own_stop(name, code):
         return name in stopped and code in (130, -signal.SIGTERM)
 
-    codes = [p.returncode for name, p in children.items() if not own_stop(name, p.returncode)]
+    codes = [p.returncode for name, p in children.items()
+             if not own_stop(name, p.returncode) and p.returncode != -TEARDOWN_SIGNAL]
     codes += [n.exit_code for n in local_nodes
               if n.future.done() and not own_stop(n.get_fully_qualified_name(), n.exit_code)]
     if any(s["message"].startswith("tampered") for s in statuses.values()):

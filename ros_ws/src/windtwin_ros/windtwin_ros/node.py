@@ -703,17 +703,27 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
 # rclpy's Node.destroy_node at times busy-waits forever for its node handle after the run is over
 # (destroy_when_not_in_use; seen here in farms of 6-8 turbines, the node's work done and flushed),
 # and a bring-up waits for its children to end: the process ends this long after the run anyway.
+# The busy wait can hold the GIL (seen in a clean-clone CI run: 12 min at 100 % CPU in
+# destroy_node, the timer thread never woke), so a SIGALRM with its default action, which the
+# kernel carries out without Python, ends the process TEARDOWN_ALARM_S later still; the bring-up
+# reads that signal as "run over, teardown hung" (`bringup._exit_code`).
 DESTROY_LIMIT_S = 5.0
+TEARDOWN_ALARM_S = 3                 # s after DESTROY_LIMIT_S (whole seconds: alarm(2))
+TEARDOWN_SIGNAL = signal.SIGALRM
 
 
 def exit_after(seconds: float, code: int) -> None:
-    """End the process with `code` in `seconds` unless it has ended by then (a daemon timer)."""
+    """End the process with `code` in `seconds` unless it has ended by then (a daemon timer), and
+    by TEARDOWN_SIGNAL TEARDOWN_ALARM_S later if the timer cannot run (the GIL held in C)."""
+    import math
     import os
     import threading
 
     timer = threading.Timer(seconds, lambda: (sys.stdout.flush(), sys.stderr.flush(), os._exit(code)))
     timer.daemon = True
     timer.start()
+    signal.signal(TEARDOWN_SIGNAL, signal.SIG_DFL)
+    signal.alarm(int(math.ceil(seconds)) + TEARDOWN_ALARM_S)
 
 
 if __name__ == "__main__":
