@@ -540,7 +540,11 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     finally:
         summary.phases = dict(phases.times)
         _stop_children(children)
-        _drain(executor, supervisor, recorder)
+        complete = None
+        if recorder is not None and supervisor.steps_stamp >= total * step_ns:
+            coupling = [absolute(ns, t.name) for ns, plan in turbine_plans for t in plan.wiring_table().topics]
+            complete = lambda: all(recorder.counts.get(topic, 0) >= total + 1 for topic in coupling)  # noqa: E731
+        _drain(executor, supervisor, recorder, complete)
         if summary.exit_code == 0:
             summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.stopped)
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
@@ -715,8 +719,11 @@ def _fault(summary: Summary, echo, reported: set, line: str, code: int | None = 
         sys.stdout.flush()
 
 
-def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float = 3.0) -> None:
-    """Take the messages still queued (last diagnostics, last stamps) until idle_s of silence."""
+def _drain(executor, supervisor, recorder, complete=None, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
+    """Take the messages still queued (last diagnostics, last stamps) until idle_s of silence, and
+    for a run that reached its end, not before complete() (every coupling topic recorded at
+    every step: on a loaded machine the last message can lag the others by more than idle_s),
+    limit_s at most."""
     def received():
         return supervisor.received + (sum(recorder.counts.values()) if recorder is not None else 0)
 
@@ -727,7 +734,7 @@ def _drain(executor, supervisor, recorder, idle_s: float = 0.3, limit_s: float =
         now = received()
         if now != last:
             last, last_change = now, time.monotonic()
-        elif time.monotonic() - last_change > idle_s:
+        elif time.monotonic() - last_change > idle_s and (complete is None or complete()):
             return
 
 

@@ -166,6 +166,7 @@ class LockstepNode(Node):
         self.level = OK
         self.created = time.perf_counter()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._complete_since = None     # when graph_missing() last became empty
         self._barrier_timer = self.create_timer(0.005, self._check_barrier, clock=steady)
         self._watchdog = self.create_timer(0.1, self._check_stall, clock=steady)
 
@@ -218,9 +219,15 @@ class LockstepNode(Node):
             return
         missing = self.graph_missing()
         if missing:
+            self._complete_since = None
             waited = time.perf_counter() - self.created
             if 0 < self.startup_timeout_s < waited:
                 self._fail(ERROR, EXIT_STALL, f"graph incomplete after {waited:.1f} s: " + "; ".join(missing))
+            return
+        now = time.perf_counter()
+        if self._complete_since is None:
+            self._complete_since = now
+        if now - self._complete_since < GRAPH_SETTLE_S:
             return
         pins = {topic: guard.pin() for topic, guard in self.input_guards.items()}
         if None in pins.values():
@@ -707,6 +714,12 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
 # destroy_node, the timer thread never woke), so a SIGALRM with its default action, which the
 # kernel carries out without Python, ends the process TEARDOWN_ALARM_S later still; the bring-up
 # reads that signal as "run over, teardown hung" (`bringup._exit_code`).
+# The barrier's graph must stay complete this long before stamp 0 goes out: a publisher sees a
+# reader matched (get_subscription_count) before that reader has matched the publisher, and a
+# volatile reader takes nothing sent before its own match (a recorder lost stamp 0 of one
+# topic in about 1 of 4 runs of the processes layout without it).
+GRAPH_SETTLE_S = 0.25
+
 DESTROY_LIMIT_S = 5.0
 TEARDOWN_ALARM_S = 3                 # s after DESTROY_LIMIT_S (whole seconds: alarm(2))
 TEARDOWN_SIGNAL = signal.SIGALRM
