@@ -53,6 +53,15 @@ def test_hosts_writes_plans_and_node_commands_for_each_host(tmp_path):
 
         assert Plan.load(folder / "wt1.plan").digest() == manifest["turbines"]["/wt1"]
     assert json.loads((tmp_path / "h" / "hosts.json").read_text()) == manifest
+    # the script's environment: ROS_STATIC_PEERS keeps its ';' (a plain `. ros.env` ran the part
+    # after it as a command), read the way nodes.sh reads ros.env
+    folder = tmp_path / "h" / "a"
+    reader = [line for line in (folder / "nodes.sh").read_text().splitlines() if "ros.env" in line and "read" in line]
+    (tmp_path / "ros.env").write_text("ROS_DOMAIN_ID=7\nROS_STATIC_PEERS=10.0.0.2;10.0.0.3\n")
+    probe = subprocess.run(["sh", "-c", f'HERE="{tmp_path}"; {reader[0]}; printf "%s" "$ROS_STATIC_PEERS"'],
+                           capture_output=True, text=True, timeout=10)
+    assert probe.returncode == 0 and probe.stderr == "", probe.stderr
+    assert probe.stdout == "10.0.0.2;10.0.0.3"
     with pytest.raises(InputError, match="--out"):
         _write(tmp_path / "h", "a,b", 7)  # not over an earlier run's files
     with pytest.raises(InputError, match="--hosts"):

@@ -364,14 +364,14 @@ def test_a_teardown_that_holds_the_gil_still_ends_by_its_alarm():
     """rclpy's destroy_node can busy-wait holding the GIL, so exit_after's timer thread never
     runs (a clean-clone CI run hung 12 min so): the SIGALRM backstop ends the process anyway.
     Here the main thread holds the GIL in one long C call (sum over a huge range)."""
-    from windtwin_ros.node import DESTROY_LIMIT_S, TEARDOWN_ALARM_S, TEARDOWN_SIGNAL
+    from windtwin_ros.node import TEARDOWN_SIGNAL
 
     started = time.monotonic()
     result = subprocess.run([sys.executable, "-c", "from windtwin_ros.node import exit_after; "
-                             "exit_after(0.2, 0); sum(range(10**13))"], capture_output=True, timeout=60)
+                             "exit_after(0.2, 0, alarm_s=1); sum(range(10**13))"], capture_output=True, timeout=60)
     took = time.monotonic() - started
     assert result.returncode == -TEARDOWN_SIGNAL, result.stderr
-    assert took < 1 + TEARDOWN_ALARM_S + 10 and DESTROY_LIMIT_S > 0
+    assert took < 2 + 10
     # while the GIL is free the timer ends it first, with the run's own code
     result = subprocess.run([sys.executable, "-c", "import time; from windtwin_ros.node import exit_after; "
                              "exit_after(0.2, 7); time.sleep(30)"], capture_output=True, timeout=60)

@@ -134,14 +134,17 @@ def _script(host: str, commands: list[list[str]], python: str) -> str:
         "# Exit status: the worst of its nodes' (0 done, 2 refused: another configuration,",
         "# 3 input rejected, 4 a node missing or stalled, 5 tampered with, 130 interrupted).",
         'HERE="$(cd "$(dirname "$0")" && pwd)"',
-        'set -a; . "$HERE/ros.env"; set +a',
+        "# ros.env is also a compose env_file (no quotes), and ROS_STATIC_PEERS holds ';': export each line",
+        'while IFS= read -r line || [ -n "$line" ]; do [ -n "$line" ] && export "$line"; done < "$HERE/ros.env"',
         f'PYTHON="${{PYTHON:-{python}}}"',
         "pids=",
     ]
     for args in commands:
         quoted = " ".join(shlex.quote(a) for a in args).replace("@PLANS@", '"$HERE"')
         lines.append(f'"$PYTHON" -m {NODE_MODULE} {quoted} & pids="$pids $!"')
-    lines += ["worst=0", "for pid in $pids; do wait $pid; code=$?; [ $code -gt $worst ] && worst=$code; done",
+    lines += ["# 142 = 128 + SIGALRM: the node's run was over and its teardown hung (windtwin_ros.node.exit_after)",
+              "worst=0", "for pid in $pids; do wait $pid; code=$?; [ $code -eq 142 ] && code=0; "
+              "[ $code -gt $worst ] && worst=$code; done",
               "exit $worst", ""]
     return "\n".join(lines)
 

@@ -713,7 +713,7 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
 # The busy wait can hold the GIL (seen in a clean-clone CI run: 12 min at 100 % CPU in
 # destroy_node, the timer thread never woke), so a SIGALRM with its default action, which the
 # kernel carries out without Python, ends the process TEARDOWN_ALARM_S later still; the bring-up
-# reads that signal as "run over, teardown hung" (`bringup._exit_code`).
+# and the hosts' nodes.sh read that signal as "run over, teardown hung" (`bringup._exit_code`).
 # The barrier's graph must stay complete this long before stamp 0 goes out: a publisher sees a
 # reader matched (get_subscription_count) before that reader has matched the publisher, and a
 # volatile reader takes nothing sent before its own match (a recorder lost stamp 0 of one
@@ -721,13 +721,14 @@ def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
 GRAPH_SETTLE_S = 0.25
 
 DESTROY_LIMIT_S = 5.0
-TEARDOWN_ALARM_S = 3                 # s after DESTROY_LIMIT_S (whole seconds: alarm(2))
+TEARDOWN_ALARM_S = 60                # s after DESTROY_LIMIT_S (whole seconds: alarm(2)); long, so
+                                     # that a slow teardown that does end keeps its own exit code
 TEARDOWN_SIGNAL = signal.SIGALRM
 
 
-def exit_after(seconds: float, code: int) -> None:
+def exit_after(seconds: float, code: int, alarm_s: int = TEARDOWN_ALARM_S) -> None:
     """End the process with `code` in `seconds` unless it has ended by then (a daemon timer), and
-    by TEARDOWN_SIGNAL TEARDOWN_ALARM_S later if the timer cannot run (the GIL held in C)."""
+    by TEARDOWN_SIGNAL alarm_s later if the timer cannot run (the GIL held in C)."""
     import math
     import os
     import threading
@@ -736,7 +737,7 @@ def exit_after(seconds: float, code: int) -> None:
     timer.daemon = True
     timer.start()
     signal.signal(TEARDOWN_SIGNAL, signal.SIG_DFL)
-    signal.alarm(int(math.ceil(seconds)) + TEARDOWN_ALARM_S)
+    signal.alarm(int(math.ceil(seconds)) + int(alarm_s))
 
 
 if __name__ == "__main__":
