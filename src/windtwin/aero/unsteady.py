@@ -140,8 +140,7 @@ class UnsteadyBEM:
         args = self.kernel.inflow(op)
         qs = self.solver.solve_flow(args)
         inflow = self.inflow.steady(self._quasi_steady(args, qs)) if self.inflow else None
-        if self.holds_wind:
-            self._held_factors = (qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
+        self._hold_factors(qs)
         airfoil = None
         if self.airfoil:
             airfoil = self.airfoil.steady(qs.phi - args.theta, qs.cl)
@@ -157,13 +156,12 @@ class UnsteadyBEM:
             return self._stateless(op)
         if self._compiled is not None and self.solver.started:
             return self._compiled.step(op, h)
-        wind_jump = None
+        held = None
         if held_wind is not None and self.holds_wind and self._held_factors is not None:
             held = self.kernel.inflow(held_wind)         # first: op's Reynolds numbers stay set
-            args = self.kernel.inflow(op)
-            wind_jump = self.inflow.quasi_steady(args.vx - held.vx, args.vy - held.vy, *self._held_factors)
-        else:
-            args = self.kernel.inflow(op)
+        args = self.kernel.inflow(op)
+        wind_jump = None if held is None else self.inflow.quasi_steady(
+            args.vx - held.vx, args.vy - held.vy, *self._held_factors)
         return self.advance(op, args, self.solver.solve_flow(args), h, wind_jump)
 
     def advance(self, op: OperatingPoint, args: StationArgs, qs: StationFlow, h: float,
@@ -173,10 +171,9 @@ class UnsteadyBEM:
         inflow = self.states.inflow
         if self.inflow:
             w_qs = self._quasi_steady(args, qs)
-            if self.holds_wind:
-                if wind_jump is not None:
-                    inflow = self.inflow.hold_wind(inflow, wind_jump)
-                self._held_factors = (qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
+            if wind_jump is not None:
+                inflow = self.inflow.hold_wind(inflow, wind_jump)
+            self._hold_factors(qs)
             tau1 = self.inflow.time_constant(qs.a.reshape(self.shape), args.vx)
             inflow = self.inflow.step(inflow, w_qs, tau1, h)
             _, _, regular = self.inflow.factors(inflow, args.vx, args.vy)
@@ -240,6 +237,11 @@ class UnsteadyBEM:
         if self.steady_airfoil:
             flow = with_coefficients(flow, *self.steady_airfoil.coefficients(flow.phi - args.theta, flow.cl, flow.cd))
         return self.kernel.rotor_result(op, args, flow)
+
+    def _hold_factors(self, qs: StationFlow) -> None:
+        """oye_aerodyn5: keep this solve's quasi-steady (a, a') for the next step's wind jump."""
+        if self.holds_wind:
+            self._held_factors = (qs.a.reshape(self.shape), qs.ap.reshape(self.shape))
 
     def _stateless(self, op: OperatingPoint) -> BEMResult:
         """Without states: the warm quasi-steady solve, its loads with `bl_steady`'s coefficients

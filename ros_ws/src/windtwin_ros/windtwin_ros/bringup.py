@@ -43,11 +43,7 @@ from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOST
 from windtwin.errors import InputError
 from windtwin_ros.control import CONTROL_TOPIC, pacer_role
 from windtwin_ros.dds import PROFILE_VARIABLE
-from windtwin_ros.params import PLAN_ON_STDIN
-
-# A node process that ends by this signal had finished its run and hung in rclpy's teardown
-# (`windtwin_ros.node.exit_after`); the same value as node.TEARDOWN_SIGNAL, without importing rclpy.
-TEARDOWN_SIGNAL = signal.SIGALRM
+from windtwin_ros.params import PLAN_ON_STDIN, TEARDOWN_SIGNAL
 
 if TYPE_CHECKING:
     from windtwin.cosim.config import RunConfig
@@ -426,6 +422,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     supervisor = _Supervisor(context, paced)
     executor.add_node(supervisor.node)
     recorder = None
+    coupling: list[str] = []        # the recorded coupling topics, for the final drain
     children: dict[str, subprocess.Popen] = {}
     local_nodes = []
     faults = _Faults(summary, echo, namespaces, grace_s=max(timeout_s + 1.0, 3.5))
@@ -437,6 +434,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             producers = {}
             for ns, plan in turbine_plans:
                 for topic in plan.wiring_table().topics:
+                    coupling.append(absolute(ns, topic.name))
                     topics[absolute(ns, topic.name)] = topic.type
                     producers[absolute(ns, topic.name)] = (ns, (topic.producer, f"{topic.producer}_drive"))
                 topics[absolute(ns, DIAGNOSTICS_TOPIC)] = DIAGNOSTIC_ARRAY
@@ -542,7 +540,6 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         _stop_children(children)
         complete = None
         if recorder is not None and supervisor.steps_stamp >= total * step_ns:
-            coupling = [absolute(ns, t.name) for ns, plan in turbine_plans for t in plan.wiring_table().topics]
             complete = lambda: all(recorder.counts.get(topic, 0) >= total + 1 for topic in coupling)  # noqa: E731
         _drain(executor, supervisor, recorder, complete)
         if summary.exit_code == 0:

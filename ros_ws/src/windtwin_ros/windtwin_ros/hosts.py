@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from windtwin.errors import InputError
+from windtwin_ros.params import TEARDOWN_SIGNAL
 
 NODE_MODULE = "windtwin_ros.node"
 IMAGE = "windtwin:jazzy"
@@ -142,8 +143,10 @@ def _script(host: str, commands: list[list[str]], python: str) -> str:
     for args in commands:
         quoted = " ".join(shlex.quote(a) for a in args).replace("@PLANS@", '"$HERE"')
         lines.append(f'"$PYTHON" -m {NODE_MODULE} {quoted} & pids="$pids $!"')
-    lines += ["# 142 = 128 + SIGALRM: the node's run was over and its teardown hung (windtwin_ros.node.exit_after)",
-              "worst=0", "for pid in $pids; do wait $pid; code=$?; [ $code -eq 142 ] && code=0; "
+    teardown = 128 + int(TEARDOWN_SIGNAL)
+    lines += [f"# {teardown} = 128 + {TEARDOWN_SIGNAL.name}: the node's run was over and its teardown hung "
+              "(windtwin_ros.node.exit_after)",
+              "worst=0", f"for pid in $pids; do wait $pid; code=$?; [ $code -eq {teardown} ] && code=0; "
               "[ $code -gt $worst ] && worst=$code; done",
               "exit $worst", ""]
     return "\n".join(lines)

@@ -54,7 +54,7 @@ from windtwin.cosim.wiring import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
 from windtwin.errors import InputError, SimulationError
 from windtwin_ros.guard import ProducerGuard
 from windtwin_ros.lockstep import Lockstep, parse_pace, sleep_until
-from windtwin_ros.params import NODE_DEFAULTS, PLAN_ON_STDIN, unflatten
+from windtwin_ros.params import NODE_DEFAULTS, PLAN_ON_STDIN, TEARDOWN_SIGNAL, unflatten
 from windtwin_ros.qos import message_class, twin_qos
 
 EXIT_OK, EXIT_REFUSED, EXIT_FAULT, EXIT_STALL, EXIT_TAMPERED, EXIT_INTERRUPTED = 0, 2, 3, 4, 5, 130
@@ -723,7 +723,6 @@ GRAPH_SETTLE_S = 0.25
 DESTROY_LIMIT_S = 5.0
 TEARDOWN_ALARM_S = 60                # s after DESTROY_LIMIT_S (whole seconds: alarm(2)); long, so
                                      # that a slow teardown that does end keeps its own exit code
-TEARDOWN_SIGNAL = signal.SIGALRM
 
 
 def exit_after(seconds: float, code: int, alarm_s: int = TEARDOWN_ALARM_S) -> None:

@@ -11,6 +11,7 @@ The node's own settings (timeouts, pace, ...) sit next to it; `NODE_DEFAULTS` li
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import yaml
@@ -19,6 +20,9 @@ from windtwin.cosim.config import RunConfig
 from windtwin.yamlio import loads_yaml
 
 YAML_SUFFIX = "__yaml"
+# A node process that ends by this signal had finished its run and hung in rclpy's teardown
+# (`windtwin_ros.node.exit_after`); a shell reports it as 128 + the signal's number.
+TEARDOWN_SIGNAL = signal.SIGALRM
 PLAN_ON_STDIN = "<stdin>"  # plan_file value: the plan comes on the node's standard input
 CONFIG_PREFIX = "config"
 
