@@ -133,6 +133,9 @@ def test_with_the_hub_wind_the_rosco_rotor_holds_its_speed():
     assert 8.85 < rpm.min() and rpm.max() < 9.40
 
 
+PC_MIN_PIT = 0.0   # rad, PC_MinPit of ROSCO's NREL-5MW DISCON.IN (Examples/Test_Cases/NREL-5MW)
+
+
 @pytest.mark.slow
 def test_the_deck_as_openfast_v5_runs_it_follows_openfast_with_rosco():
     """Issue 10's time histories: the 8 -> 10 m/s step with ROSCO's DISCON, the twin running the
@@ -158,7 +161,18 @@ def test_the_deck_as_openfast_v5_runs_it_follows_openfast_with_rosco():
     result, _ = simulate(config, None)
     assert result.stopped is None
     t = result.t
-    window = t >= 40.0
+    # ROSCO's wind speed estimator (WE_Mode 2) leaves operation for good when the measured pitch
+    # it is handed differs in any bit from its saturation at PC_MinPit (ControllerBlocks.f90,
+    # `ABS(WE_Inp_Pitch - BlPitchCMeas) > 0`); its rate limiter, x + ((0 - x)/dt) dt, can land its
+    # own command 1e-22 rad below 0 as the pitch returns to fine pitch, depending on round-off
+    # upstream: on one CPU (AMD, no AVX-512) at 77.9 s, after which ROSCO tracks the filtered hub
+    # wind and settles 0.1 rpm higher; the OpenFAST run and the twin on an AVX-512 CPU kept it.
+    # The comparison ends there (the command is the next step's measured pitch), and still spans
+    # the step at 50 s and both peaks
+    below = np.nonzero(result.series("controller", "pitch") < PC_MIN_PIT)[0]
+    end = t[below[0]] if len(below) else np.inf
+    assert end > 75.0
+    window = (t >= 40.0) & (t < end)
     ours = {"RotSpeed": result.series("drivetrain", "rotor_speed") * 30.0 / np.pi,
             "GenPwr": result.series("controller", "electrical_power") / 1e3}
     for column, rms_bound, peak_rel in (("RotSpeed", 0.05, 0.01), ("GenPwr", 50.0, 0.02)):

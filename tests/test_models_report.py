@@ -22,8 +22,11 @@ from windtwin.models.report import OVERRIDE_NOTE, model_report
 GOLDEN = Path(__file__).parent / "data" / "model_json"
 
 
-def assert_same_json(got, want, where="$"):
-    """Equal structure, key order, strings and booleans; floats to 1e-12 relative."""
+def assert_same_json(got, want, where="$", scale=0.0):
+    """Equal structure, key order, strings and booleans; floats to 1e-12 relative, a float of a
+    list of numbers relative to the list's largest (eigenvalues come from LAPACK to within the
+    matrix's norm, not their own size: a 0.001 Hz rigid-body mode beside structural ones moved
+    3e-11 of itself between two CPUs' OpenBLAS kernels)."""
     assert type(got) is type(want), where
     if isinstance(want, dict):
         assert list(got) == list(want), where
@@ -31,10 +34,11 @@ def assert_same_json(got, want, where="$"):
             assert_same_json(got[key], want[key], f"{where}.{key}")
     elif isinstance(want, list):
         assert len(got) == len(want), where
+        numbers = [abs(w) for w in want if isinstance(w, float)]
         for i, (g, w) in enumerate(zip(got, want)):
-            assert_same_json(g, w, f"{where}[{i}]")
+            assert_same_json(g, w, f"{where}[{i}]", max(numbers, default=0.0))
     elif isinstance(want, float):
-        assert math.isclose(got, want, rel_tol=1e-12, abs_tol=1e-300), (where, got, want)
+        assert math.isclose(got, want, rel_tol=1e-12, abs_tol=max(1e-12 * scale, 1e-300)), (where, got, want)
     else:
         assert got == want, where
 

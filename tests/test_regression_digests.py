@@ -9,7 +9,9 @@ embedded default, the recorded overrides merged in, no bag from the config), run
 Main's aero unit was quasi-steady; dynamic inflow is on by default since issue 10 (docs/aero.md),
 which changes the default's bytes by design. Every case therefore runs with
 `aero: {dynamic_inflow: off, inflow: rotor_effective}` added (`QUASI_STEADY`), the
-configuration main's bytes belong to.
+configuration main's bytes belong to. main's bytes are the numpy kernel's: the cases pin it
+(`WINDTWIN_KERNEL=numpy`), since the compiled default agrees with it to round-off only
+(`windtwin.aero.compiled`, docs/performance.md).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from numpy._core._multiarray_umath import __cpu_features__
 
 from windtwin.bag.reader import payload_digest
 from windtwin.cosim.config import load_config
@@ -39,6 +42,10 @@ QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}} 
 # issue 10: the DISCON adapter passes the hub wind speed (record 27, 0 on main) and the azimuth
 # (record 60) to ROSCO, which changed the discon case's bytes by design: its digest was made
 # again after that change (its entry says so under "regenerated")
+# numpy's float64 sin, cos and exp run its AVX512_SKX (SVML) loops where the CPU has them and
+# glibc's libm elsewhere, which round differently in the last place: main's digests ('twin') were
+# made on an AVX-512 machine, 'twin_no_avx512' by the same code on one without (the file's _about)
+DIGEST_KEY = "twin" if __cpu_features__.get("AVX512_SKX") else "twin_no_avx512"
 CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s", "discon_8ms_3s",
          "elements5_step_3s"]
 
@@ -68,7 +75,8 @@ def _config(case: dict) -> dict:
 @pytest.mark.parametrize("name", CASES)
 def test_offline_bag_is_byte_identical_to_main(name, tmp_path, monkeypatch):
     monkeypatch.setattr(Plan, "wiring_table", lambda self: MAIN_LAYOUT)
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")
     case = DIGESTS[name]
     bag = tmp_path / f"{name}.mcap"
     simulate(_config(case), bag)
-    assert payload_digest(bag, topics=TWIN_TOPICS) == case["twin"]
+    assert payload_digest(bag, topics=TWIN_TOPICS) == case[DIGEST_KEY]
