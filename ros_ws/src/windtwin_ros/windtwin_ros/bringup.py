@@ -62,6 +62,7 @@ class Summary:
     n_steps: int
     steps: int = 0
     wall_s: float = 0.0
+    timed_steps: int | None = None  # the steps wall_s spans (None: all of them)
     bag: str | None = None
     exit_code: int = 0
     problems: list[str] = field(default_factory=list)
@@ -78,11 +79,12 @@ class Summary:
 
     @property
     def real_time_factor(self) -> float:
-        return self.sim_time_s / self.wall_s if self.wall_s > 0 else 0.0
+        return self.steps_per_s * self.step_ns / 1e9
 
     @property
     def steps_per_s(self) -> float:
-        return self.steps / self.wall_s if self.wall_s > 0 else 0.0
+        timed = self.steps if self.timed_steps is None else self.timed_steps
+        return timed / self.wall_s if self.wall_s > 0 else 0.0
 
     @property
     def energy_residual_j(self) -> float:
@@ -207,6 +209,7 @@ class _Supervisor:
         self.node = Node("windtwin_bringup", context=context)
         self.statuses: dict[str, dict] = {}
         self.first_step: dict[str, float] = {}
+        self.first_computed_step: dict[str, tuple[float, int]] = {}   # ns -> (wall time, stamp) of its first stamp > 0
         self.last_step: dict[str, float] = {}
         self.last_stamp: dict[str, int] = {ns: 0 for ns in paced}
         self.received = 0
@@ -234,6 +237,17 @@ class _Supervisor:
         return max(self.first_step.values()) if len(self.first_step) == len(self.last_stamp) else None
 
     @property
+    def first_computed(self) -> tuple[float, int] | None:
+        """(wall time, stamp) of the first computed step out in every turbine, the start of the
+        timed run: stamp 0 goes out before the graph is settled and pacing starts from the
+        moment every stamp-0 input is in, so a wall time counted from stamp 0 would add that
+        wait to the run (a 10 s paced run read 0.94-0.98x real time)."""
+        if len(self.first_computed_step) < len(self.last_stamp) or not self.first_computed_step:
+            return None
+        wall, stamp = max(self.first_computed_step.values())
+        return wall, max(s for _, s in self.first_computed_step.values())
+
+    @property
     def last_clock(self) -> float | None:
         return max(self.last_step.values()) if self.last_step else None
 
@@ -255,6 +269,8 @@ class _Supervisor:
         stamp = header_stamp_ns(payload)
         if ns not in self.first_step:
             self.first_step[ns] = now
+        if stamp > 0 and ns not in self.first_computed_step:
+            self.first_computed_step[ns] = (now, stamp)
         elif stamp == 0:  # a reset: the run begins again (windtwin_ros.control)
             self.resets += 1
             self.last_stamp[ns] = 0
@@ -553,6 +569,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 if key.startswith("energy_residual_j/"):
                     summary.residuals[f"{status['name'].rsplit('/', 1)[0]}/{key.split('/', 1)[1]}"] = float(value)
         summary.steps = supervisor.steps_stamp_of(set(namespaces) - faults.isolated) // step_ns
+        timed_from = supervisor.first_computed
+        if timed_from is not None and supervisor.last_clock is not None and supervisor.last_clock > timed_from[0]:
+            summary.wall_s = supervisor.last_clock - timed_from[0]
+            summary.timed_steps = max(summary.steps - timed_from[1] // step_ns, 0)
         summary.resets = supervisor.resets
         if progress is not None:
             progress.close()
