@@ -4,6 +4,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+WARM := $(VENV)/.numba-warm
 
 .PHONY: run test venv bench clean
 
@@ -16,15 +17,21 @@ $(STAMP): requirements.lock requirements-data.lock pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps -e ros_ws/src/windtwin_ros
 	touch $(STAMP)
 
-venv: $(STAMP)
+# the compiled aero kernel (numba, the default) compiled once into its cache, so that no run and
+# no test pays the compilation (windtwin.aero.compiled; again whenever its source changes)
+$(WARM): $(STAMP) src/windtwin/aero/jitted.py
+	$(BIN)/python -m windtwin.cosim.warm_kernel
+	touch $(WARM)
 
-run: $(STAMP)
+venv: $(WARM)
+
+run: $(WARM)
 	$(BIN)/windtwin main
 
-test: $(STAMP)
+test: $(WARM)
 	$(BIN)/python -m pytest tests
 
-bench: $(STAMP)
+bench: $(WARM)
 	$(BIN)/python benchmarks/run_all.py
 
 clean:

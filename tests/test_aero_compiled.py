@@ -50,8 +50,13 @@ def test_the_switch_picks_the_path(kernels):
     assert fast.implementation == "numba" and fast._compiled is not None
 
 
-def test_unset_means_the_numpy_reference(monkeypatch):
+def test_unset_means_numba_where_it_is_installed(monkeypatch):
     monkeypatch.delenv("WINDTWIN_KERNEL", raising=False)
+    assert compiled.kernel_choice() == "numba"
+    monkeypatch.setattr(compiled, "_jitted", False)       # as load() leaves it without numba
+    assert compiled.kernel_choice() == "numpy"
+    monkeypatch.undo()
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")
     assert compiled.kernel_choice() == "numpy"
     monkeypatch.setenv("WINDTWIN_KERNEL", " NumBa ")
     assert compiled.kernel_choice() == "numba"
@@ -131,3 +136,18 @@ def test_a_warm_sequence_stays_within_round_off(bems):
         assert np.max(np.abs(r0.phi - r1.phi)) < 1e-9             # the solver tolerance (1e-10) scale
         assert abs(r0.torque - r1.torque) <= 1e-9 * abs(r0.torque)
     assert s0.stats == s1.stats                                     # the same iterations
+
+
+def test_the_plan_digest_holds_the_kernel(monkeypatch):
+    # nodes that run different kernels agree to round-off only: their plans' digests differ, so
+    # the start barrier (windtwin_ros.consensus) refuses to pair them
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.plan import cached_plan
+
+    plan = cached_plan(load_config({"aero": {"dynamic_inflow": "off"}}, duration_s=1.0))
+    digests = {}
+    for kernel in ("numpy", "numba"):
+        monkeypatch.setenv("WINDTWIN_KERNEL", kernel)
+        digests[kernel] = plan.digest()
+        assert plan.digest() == digests[kernel]
+    assert digests["numpy"] != digests["numba"]

@@ -170,9 +170,9 @@ def test_an_offline_default_run_agrees_on_speed_and_power():
     assert a0.dynamics.stats == a1.dynamics.stats
 
 
-def test_the_numpy_default_does_not_import_numba():
+def test_the_numpy_kernel_does_not_import_numba():
     code = ("import sys; from windtwin.cosim.config import load_config; from windtwin.cosim.plan import cached_plan; "
             "cached_plan(load_config(duration_s=1.0)).twin(); print('numba' in sys.modules)")
-    env = {k: v for k, v in os.environ.items() if k != "WINDTWIN_KERNEL"}
+    env = dict(os.environ, WINDTWIN_KERNEL="numpy")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "False"

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from ros_helpers import TOY, domain
+from windtwin.aero.compiled import kernel_choice
 from windtwin.errors import InputError
 
 pytest.importorskip("rclpy")
@@ -46,7 +47,9 @@ def test_hosts_writes_plans_and_node_commands_for_each_host(tmp_path):
         script = (folder / "nodes.sh").read_text()
         assert script.count("-m windtwin_ros.node --ros-args") == len(nodes) == 2
         assert f'plan_file:="$HERE"/wt1.plan' in script
-        assert "ROS_DOMAIN_ID=7" in (folder / "ros.env").read_text()
+        env_file = (folder / "ros.env").read_text()
+        assert "ROS_DOMAIN_ID=7" in env_file
+        assert f"WINDTWIN_KERNEL={kernel_choice()}" in env_file.splitlines()   # the kernel the digests hold
         compose = (folder / "compose.yaml").read_text()
         assert compose.count("image: windtwin:jazzy") == 2 and "plan_file:=/plans/wt1.plan" in compose
         from windtwin.cosim.plan import Plan
@@ -144,7 +147,8 @@ def test_nodes_on_three_hosts_in_network_namespaces_run_and_any_host_reads_the_s
         assert f"ROS_STATIC_PEERS={net.addresses[1]};{net.addresses[2]}" in ros
         env = _env(dom)
         # the summary on the third host, with that host's ros.env (no multicast route in a namespace)
-        peers = (tmp_path / "h" / net.addresses[2] / "ros.env").read_text().split("ROS_STATIC_PEERS=")[1].strip()
+        lines = (tmp_path / "h" / net.addresses[2] / "ros.env").read_text().splitlines()
+        peers = next(line for line in lines if line.startswith("ROS_STATIC_PEERS=")).split("=", 1)[1]
         summary = subprocess.Popen([*net.prefix(2), sys.executable, "-m", "windtwin", "summary", "--domain-id",
                                     str(dom), "--wait", "200"],
                                    env=dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", ROS_STATIC_PEERS=peers),

@@ -13,8 +13,12 @@ The two paths agree to round-off: the same operations in the same order, except 
 sin, cos, exp, acos, atan2, hypot round differently from numpy's SIMD loops and where numpy's
 matmul sums in another order (docs/performance.md gives the effect on a run).
 
-Which path runs: `WINDTWIN_KERNEL=numpy` (the default and the reference: its runs are
-byte-identical to main's digests) or `numba` (extra `fast`, numba==0.68.1). Measured on the
+Which path runs: `WINDTWIN_KERNEL=numba` (the default wherever numba is installed, as
+`requirements.lock` installs it; extra `fast`, numba==0.68.1) or `numpy` (the reference, and the
+default without numba: its runs are byte-identical to main's digests, which
+`tests/test_regression_digests.py` pins it for). The choice is part of the plan digest
+(`cosim.plan.Plan.digest`), so nodes on hosts with different kernels refuse to start together
+instead of drifting apart at round-off. Measured on the
 shared 2-core VM (docs/performance.md, "The compiled aero step"): the aero unit's step 1478 ->
 267 us of CPU (5.5x), the offline twin 410-440 -> 1070-1120 steps per CPU s (2.5x), `windtwin
 simulate --duration 60` start to exit 19.8 -> 12.2 s CPU and 29.8 -> 16.6 s wall, start-up
@@ -22,7 +26,9 @@ included. The start-up: `import numba` (0.5 s CPU) and the cache load (about 0.3
 numpy's first step) in every process; the first compilation, with an empty cache or after
 `aero/jitted.py` changed, costs about 26 s of CPU once. The compiled code is cached on disk
 (`cache=True`) under `NUMBA_CACHE_DIR`, by default ~/.cache/windtwin/numba, so one compilation
-serves every later process: the ROS twin's nodes load it instead of compiling it each.
+serves every later process: the ROS twin's nodes load it instead of compiling it each;
+`python -m windtwin.cosim.warm_kernel` (run by the Makefile's install step) fills that cache, so no
+user run and no test pays the compilation.
 """
 
 from __future__ import annotations
@@ -40,10 +46,13 @@ CACHE_DIR = Path.home() / ".cache" / "windtwin" / "numba"
 
 
 def kernel_choice() -> str:
-    """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numpy."""
-    value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower() or "numpy"
+    """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numba where it is
+    installed, else numpy."""
+    value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower()
+    if not value:
+        return "numba" if load() is not None else "numpy"
     if value not in KERNELS:
-        raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset: numpy)")
+        raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset: numba if installed)")
     if value == "numba" and load() is None:
         raise InputError("WINDTWIN_KERNEL", value, "numba installed (pip install numba==0.68.1), or numpy")
     return value
@@ -137,3 +146,4 @@ def rotor_tables(kernel, oye) -> RotorTables:
     quad[j.QU_W_TORQUE] = rotor._w_torque
     quad[j.QU_STATION_TO_ELEM_T] = rotor._station_to_elem.T
     return RotorTables(station, kernel.offset.astype(np.intp), scalars, span, quad)
+

@@ -134,8 +134,12 @@ class Plan:
                    specs=_restore(header["specs"], arrays), summary=_restore(header["summary"], arrays))
 
     def digest(self) -> str:
-        """sha256 of the plan's content (what every node of one run must share)."""
-        return hashlib.sha256(self.to_bytes()).hexdigest()
+        """sha256 of the plan's content and of the aero kernel this process runs (what every
+        node of one run must share: the numpy and numba kernels agree to round-off only,
+        `aero.compiled`)."""
+        from windtwin.aero.compiled import kernel_choice
+
+        return hashlib.sha256(self.to_bytes() + b"\0kernel=" + kernel_choice().encode()).hexdigest()
 
 
 def _jsonable(obj, arrays: dict[str, np.ndarray]):

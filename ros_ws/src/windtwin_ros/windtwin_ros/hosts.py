@@ -10,8 +10,9 @@ for each host, a folder DIR/<host>/ with
   --ros-args ... -p plan_file:=...`), started together; it exits with the worst status,
 - `compose.yaml`: the same nodes as services of the windtwin image (docker/compose.yaml), the
   folder mounted at /plans, on the host's network,
-- `ros.env`: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and ROS_STATIC_PEERS (the
-  other hosts, where they are addresses or names that resolve).
+- `ros.env`: ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, ROS_STATIC_PEERS (the
+  other hosts, where they are addresses or names that resolve) and WINDTWIN_KERNEL (the aero
+  kernel of the machine that wrote the files, which the digests include: `aero.compiled`).
 
 DIR/hosts.json lists hosts, nodes and each turbine's plan digest. Every node compares its
 plan's digest with the other nodes' of its turbine at the start barrier
@@ -75,6 +76,7 @@ def write_hosts(config, hosts, out, *, turbines: int | None = None, duration: fl
     """Write DIR/<host>/ for each host (see the module docstring); returns the manifest.
     twin_factory: the planner (as for `windtwin up`; the nodes then only load its plans)."""
     from windtwin import bounds
+    from windtwin.aero.compiled import kernel_choice
     from windtwin_ros.bringup import node_arguments, node_settings, plan_turbines, turbine_plan
     from windtwin_ros.control import pacer_role
     from windtwin_ros.lockstep import parse_pace
@@ -88,6 +90,7 @@ def write_hosts(config, hosts, out, *, turbines: int | None = None, duration: fl
         raise InputError("--out", str(out), "a folder that is empty or does not exist yet")
     bring = plan_turbines(config, turbines=turbines, duration=duration, twin_factory=twin_factory)
     plans = [(cfg.namespace, turbine_plan(cfg, twin_factory)) for cfg in bring.turbines]
+    kernel = kernel_choice()
     roles = plans[0][1].wiring_table().node_names
     fixed = _assignment(assign, roles, names)
     placed: dict[str, list[dict]] = {h: [] for h in names}
@@ -112,7 +115,8 @@ def write_hosts(config, hosts, out, *, turbines: int | None = None, duration: fl
         for ns in sorted({n["namespace"] for n in nodes}):
             by_ns[ns].save(folder / _plan_name(ns))
         (folder / "ros.env").write_text(f"ROS_DOMAIN_ID={domain_id}\nROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET\n"
-                                        f"ROS_STATIC_PEERS={_peers(host, names)}\n")
+                                        f"ROS_STATIC_PEERS={_peers(host, names)}\n"
+                                        f"WINDTWIN_KERNEL={kernel}\n")
         commands = [node_arguments(n["namespace"], n["role"], dict(n["settings"], plan_file="@PLANS@/"
                                                                    + _plan_name(n["namespace"])))
                     for n in nodes]
