@@ -33,7 +33,7 @@ def test_a_paced_run_reads_real_time_from_its_first_computed_step():
     summary = run({"duration_s": 2.0}, layout="processes", pace="realtime", domain_id=domain(), twin_factory=TOY,
                   echo=None)
     assert summary.exit_code == 0, summary.format()
-    assert summary.steps == 200 and summary.timed_steps == 199
+    assert summary.steps == 200 and summary.timed_steps == 199 and summary.resets == 0
     assert summary.real_time_factor == pytest.approx(1.0, abs=0.02), summary.format()
 
 

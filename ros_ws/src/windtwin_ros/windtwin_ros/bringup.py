@@ -267,10 +267,10 @@ class _Supervisor:
         now = time.perf_counter()
         self.received += 1
         stamp = header_stamp_ns(payload)
-        if ns not in self.first_step:
-            self.first_step[ns] = now
         if stamp > 0 and ns not in self.first_computed_step:
             self.first_computed_step[ns] = (now, stamp)
+        if ns not in self.first_step:
+            self.first_step[ns] = now
         elif stamp == 0:  # a reset: the run begins again (windtwin_ros.control)
             self.resets += 1
             self.last_stamp[ns] = 0
