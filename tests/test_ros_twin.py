@@ -37,6 +37,39 @@ def test_a_paced_run_reads_real_time_from_its_first_computed_step():
     assert summary.real_time_factor == pytest.approx(1.0, abs=0.02), summary.format()
 
 
+def test_back_to_back_bring_ups_in_one_process_record_every_message(tmp_path):
+    """Each bring-up destroys all the nodes of its process: a recorder left alive kept its DDS
+    readers matched, and the next bring-up in the process took them for its own recorder at the
+    start barrier and recorded nothing of some topics (7 of 10 runs)."""
+    from windtwin_ros.bringup import run
+
+    dom = domain()
+    for i in range(3):
+        bag = tmp_path / f"run{i}.mcap"
+        summary = run({"duration_s": 0.3}, layout="processes", record=str(bag), domain_id=dom, twin_factory=TOY,
+                      echo=None)
+        assert summary.exit_code == 0, summary.format()
+        assert all(summary.recorded[topic] == 31 for topic in COUPLING), summary.recorded
+
+
+def test_a_bag_that_misses_messages_of_the_run_fails_it_saying_so(tmp_path, monkeypatch):
+    from windtwin_ros import recorder as rec
+    from windtwin_ros.bringup import run
+
+    on_message = rec.Recorder._on_message
+
+    def dropping(self, topic, stamped, payload):
+        if topic == "/wt1/rotor/state" and self.counts.get(topic, 0) >= 10:
+            return                                   # as if the bag had lost the rest of one topic
+        on_message(self, topic, stamped, payload)
+
+    monkeypatch.setattr(rec.Recorder, "_on_message", dropping)
+    summary = run({"duration_s": 0.3}, layout="single", record=str(tmp_path / "b.mcap"), domain_id=domain(),
+                  twin_factory=TOY, echo=None)
+    assert summary.exit_code == 6, summary.format()
+    assert "recorder: messages of the run missing from the bag: /wt1/rotor/state 10 of 31" in summary.problems
+
+
 def test_multiprocess_run_recorded_and_read_back_with_rosbags(tmp_path):
     from rosbags.highlevel import AnyReader
     from windtwin_ros.bringup import run

@@ -560,6 +560,12 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         _drain(executor, supervisor, recorder, complete)
         if summary.exit_code == 0:
             summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.stopped)
+        if complete is not None and not complete():   # the run reached its end, the bag did not
+            short = [f"{topic} {recorder.counts.get(topic, 0)} of {total + 1}" for topic in coupling
+                     if recorder.counts.get(topic, 0) < total + 1]
+            summary.problems.append("recorder: messages of the run missing from the bag: " + ", ".join(short))
+            if summary.exit_code == 0:
+                summary.exit_code = EXIT_RECORDING
         summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
@@ -584,8 +590,15 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 summary.problems.append(note)
                 if summary.exit_code == 0:
                     summary.exit_code = EXIT_RECORDING
-        for node in local_nodes:
-            node.destroy_node()
+        # every node of this process goes, the recorder's and the supervisor's too: a node left
+        # alive keeps the context's DDS participant and its readers matched, and the next bring-up
+        # in this process (tests, benchmarks) took them for its own recorder at its start barrier
+        # and recorded none of a topic's messages (seen in 7 of 10 back-to-back runs)
+        for node in [*local_nodes, recorder, supervisor.node]:
+            if node is not None:
+                executor.remove_node(node)
+                node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown(context=context)
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
