@@ -21,7 +21,8 @@ pytest.importorskip("rclpy")
 
 def test_the_loopback_profile_announces_to_every_participant_of_the_farm():
     from windtwin_ros.bringup import participants
-    from windtwin_ros.dds import MAX_PEERS_RANGE, PROFILE_VARIABLE, loopback_profile, peers_range, restrict_to_loopback
+    from windtwin_ros.dds import (HEARTBEAT_NS, MAX_PEERS_RANGE, PROFILE_VARIABLE, loopback_profile, peers_range,
+                                  restrict_to_loopback)
 
     eight = participants("processes", 8, 6)
     assert eight == 49  # 48 node processes and the bring-up
@@ -31,6 +32,10 @@ def test_the_loopback_profile_announces_to_every_participant_of_the_farm():
     assert f"<maxInitialPeersRange>{peers_range(eight)}</maxInitialPeersRange>" in text
     assert "<metatrafficUnicastLocatorList>" in text and "<initialPeersList>" in text
     assert "0.0.0.0" not in text and "multicast" not in text.lower().replace("no multicast", "")
+    # reliable writers ask for acknowledgements every 0.1 s, not Fast DDS's 3 s: a node's flush at
+    # the end of its run waited for them (0.8-2.4 s per node, about 3 s of every `windtwin up`)
+    assert f"<heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_NS}</nanosec></heartbeatPeriod>" in text
+    assert HEARTBEAT_NS == 100_000_000
     env = restrict_to_loopback({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}, eight)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"  # else rmw_fastrtps caps it at 32 again
     assert env[PROFILE_VARIABLE].endswith(f"fastdds_loopback_{peers_range(eight)}_udp.xml")

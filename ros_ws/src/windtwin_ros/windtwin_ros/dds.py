@@ -58,6 +58,12 @@ SHM_PARTICIPANTS = 32
 # nodes start (bringup.DISCOVERY_WAIT_S). 1 s keeps that look complete; it costs each
 # participant one datagram per peer index a second.
 ANNOUNCE_S = 1
+# Period of a reliable writer's heartbeats (Fast DDS default 3 s, WriterTimes): a reader
+# acknowledges what it holds only when a heartbeat asks, so a node's flush at the end of its run
+# (publisher.wait_for_all_acked) waited up to the default's 3 s, bounded at 2 s per publisher:
+# 0.8-2.4 s per node, about 3 s of every `windtwin up` after the last step. At 0.1 s the acks
+# come within about 0.1 s; the cost is one heartbeat per writer and reader every 0.1 s.
+HEARTBEAT_NS = 100_000_000
 
 
 def peers_range(participants: int) -> int:
@@ -110,6 +116,11 @@ def loopback_profile_text(peers: int, shared_memory: bool = True) -> str:
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="windtwin_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_NS}</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
 """
 
