@@ -33,6 +33,7 @@ user run and no test pays the compilation.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 from typing import NamedTuple
@@ -47,10 +48,11 @@ CACHE_DIR = Path.home() / ".cache" / "windtwin" / "numba"
 
 def kernel_choice() -> str:
     """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numba where it is
-    installed, else numpy."""
+    installed, else numpy. Unset, it does not import numba (0.5 s of CPU): the plan digest asks
+    in every node process, and only the aero node runs the kernel."""
     value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower()
     if not value:
-        return "numba" if load() is not None else "numpy"
+        return "numba" if _jitted or (_jitted is None and importlib.util.find_spec("numba")) else "numpy"
     if value not in KERNELS:
         raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset: numba if installed)")
     if value == "numba" and load() is None:
