@@ -97,6 +97,25 @@ def test_pacing_due_times_follow_simulated_time():
     assert due == pytest.approx(100.0 + 0.01 / 2.0)
 
 
+def test_pacing_starts_again_once_the_loop_has_closed():
+    """Step 1's inputs late (a neighbour still starting): the due times count from their
+    arrival, not from stamp 0, so the steps after it are not all late."""
+    now = [100.0]
+    ls = Lockstep(SumStepper(), ["a"], STEP, n_steps=5, pace=1.0, clock=lambda: now[0])
+    ls.start()
+    ls.offer("a", stamped(0))
+    _, due = ls.advance()
+    assert due == pytest.approx(100.01)
+    now[0] = 101.2                                        # stamp 1 of the input comes 1.19 s late
+    ls.offer("a", stamped(STEP))
+    _, due = ls.advance()
+    assert due == pytest.approx(101.21)
+    now[0] = 101.205                                      # on time from there on: due every step
+    ls.offer("a", stamped(2 * STEP))
+    _, due = ls.advance()
+    assert due == pytest.approx(101.22)
+
+
 def test_parse_pace():
     assert parse_pace("max") == 0.0 and parse_pace("realtime") == 1.0 and parse_pace("2.5") == 2.5
     for bad in ("fast", "-1", "nan"):

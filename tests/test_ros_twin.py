@@ -24,16 +24,17 @@ pytestmark = pytest.mark.ros
 
 from ros_helpers import TOY, COUPLING, alive, cmdline, domain, finish_up, offline_bag, start_up  # noqa: E402
 
-def test_a_paced_run_reads_real_time_from_its_first_computed_step():
-    """The summary times the run from the first computed step: stamp 0 goes out before the graph
-    has settled (GRAPH_SETTLE_S) and pacing starts only when every stamp-0 input is in, so a
-    wall time counted from stamp 0 read 0.94-0.98 for 10 s runs, and less for short ones."""
+def test_a_paced_run_reads_real_time_from_its_first_computed_steps():
+    """The summary times the run from the second computed step: stamp 0 goes out before the graph
+    has settled (GRAPH_SETTLE_S) and the pacer counts real time from the moment its loop has
+    closed once (Lockstep.advance at step 1), so a wall time counted from stamp 0 read 0.94-0.98
+    for 10 s runs, and less for short ones."""
     from windtwin_ros.bringup import run
 
     summary = run({"duration_s": 2.0}, layout="processes", pace="realtime", domain_id=domain(), twin_factory=TOY,
                   echo=None)
     assert summary.exit_code == 0, summary.format()
-    assert summary.steps == 200 and summary.timed_steps == 199 and summary.resets == 0
+    assert summary.steps == 200 and summary.timed_steps == 198 and summary.resets == 0
     assert summary.real_time_factor == pytest.approx(1.0, abs=0.02), summary.format()
 
 

@@ -209,7 +209,8 @@ class _Supervisor:
         self.node = Node("windtwin_bringup", context=context)
         self.statuses: dict[str, dict] = {}
         self.first_step: dict[str, float] = {}
-        self.first_computed_step: dict[str, tuple[float, int]] = {}   # ns -> (wall time, stamp) of its first stamp > 0
+        self.first_computed_step: dict[str, tuple[float, int]] = {}   # ns -> (wall time, stamp) of its second stamp > 0
+        self._computed_seen: dict[str, int] = {}                       # ns -> its first stamp > 0
         self.last_step: dict[str, float] = {}
         self.last_stamp: dict[str, int] = {ns: 0 for ns in paced}
         self.received = 0
@@ -238,10 +239,11 @@ class _Supervisor:
 
     @property
     def first_computed(self) -> tuple[float, int] | None:
-        """(wall time, stamp) of the first computed step out in every turbine, the start of the
-        timed run: stamp 0 goes out before the graph is settled and pacing starts from the
-        moment every stamp-0 input is in, so a wall time counted from stamp 0 would add that
-        wait to the run (a 10 s paced run read 0.94-0.98x real time)."""
+        """(wall time, stamp) of the second computed step out in every turbine, the start of the
+        timed run: stamp 0 goes out before the graph is settled, and a pacer counts real time
+        from the moment the loop has closed once (`Lockstep.advance` at step 1), so a wall time
+        counted from stamp 0 would add those waits to the run (a 10 s paced run read
+        0.94-0.98x real time)."""
         if len(self.first_computed_step) < len(self.last_stamp) or not self.first_computed_step:
             return None
         wall, stamp = max(self.first_computed_step.values())
@@ -268,7 +270,8 @@ class _Supervisor:
         self.received += 1
         stamp = header_stamp_ns(payload)
         if stamp > 0 and ns not in self.first_computed_step:
-            self.first_computed_step[ns] = (now, stamp)
+            if self._computed_seen.setdefault(ns, stamp) != stamp:    # the second computed stamp
+                self.first_computed_step[ns] = (now, stamp)
         if ns not in self.first_step:
             self.first_step[ns] = now
         elif stamp == 0:  # a reset: the run begins again (windtwin_ros.control)

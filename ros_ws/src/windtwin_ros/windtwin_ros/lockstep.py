@@ -232,6 +232,13 @@ class Lockstep:
             # Pacing counts from the moment the whole graph runs (all stamp-0 inputs are here),
             # not from this node's own start, which may precede its neighbours' by seconds.
             self.t0_wall = self.clock()
+        elif self.k == 1 and self.pace > 0:
+            # ... and again once the loop has closed: this node's stamp-0 inputs say only that its
+            # own producers have started. Stamp 1 of every input means that each of them has
+            # stepped once, so the nodes that feed them are running too. A node still in its
+            # start barrier held step 1 back by up to 1.2 s (6-process runs, 4 of 10), and every
+            # step after it counted late until the run caught up (p99 0.5-1.7 s over 8 s).
+            self.t0_wall = max(self.t0_wall, self.clock() - self.step_ns / NS_PER_S / self.pace)
         if self.k == self.n_steps:
             self.stepper.final(self.k, slot)
             self.k += 1
