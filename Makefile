@@ -17,8 +17,8 @@ $(STAMP): requirements.lock requirements-data.lock pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps -e ros_ws/src/windtwin_ros
 	touch $(STAMP)
 
-# the compiled aero kernel (numba, the default) compiled once into its cache, so that no run and
-# no test pays the compilation (windtwin.aero.compiled; again whenever its source changes)
+# the compiled aero kernel (numba, the default: windtwin.aero.compiled) compiled once into its
+# cache, so that no run and no test pays the compilation; again whenever its source changes
 $(WARM): $(STAMP) src/windtwin/aero/jitted.py
 	$(BIN)/python -m windtwin.cosim.warm_kernel
 	touch $(WARM)

@@ -148,4 +148,3 @@ def rotor_tables(kernel, oye) -> RotorTables:
     quad[j.QU_W_TORQUE] = rotor._w_torque
     quad[j.QU_STATION_TO_ELEM_T] = rotor._station_to_elem.T
     return RotorTables(station, kernel.offset.astype(np.intp), scalars, span, quad)
-

@@ -246,8 +246,8 @@ class _Supervisor:
         0.94-0.98x real time)."""
         if len(self.first_computed_step) < len(self.last_stamp) or not self.first_computed_step:
             return None
-        wall, stamp = max(self.first_computed_step.values())
-        return wall, max(s for _, s in self.first_computed_step.values())
+        starts = self.first_computed_step.values()
+        return max(wall for wall, _ in starts), max(stamp for _, stamp in starts)
 
     @property
     def last_clock(self) -> float | None:
