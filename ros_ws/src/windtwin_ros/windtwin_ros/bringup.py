@@ -559,17 +559,18 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         _stop_children(children)
         complete = None
         if recorder is not None and supervisor.steps_stamp >= total * step_ns:
-            complete = lambda: all(recorder.counts.get(topic, 0) >= total + 1 for topic in coupling)  # noqa: E731
+            def short() -> list[str]:       # coupling topics without every stamp of the run yet
+                return [f"{topic} {recorder.counts.get(topic, 0)} of {total + 1}" for topic in coupling
+                        if recorder.counts.get(topic, 0) < total + 1]
+
+            complete = lambda: not short()  # noqa: E731
         _drain(executor, supervisor, recorder, complete)
         if summary.exit_code == 0:
             summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.stopped)
         if complete is not None and not complete():   # the run reached its end, the bag did not
-            short = [f"{topic} {recorder.counts.get(topic, 0)} of {total + 1}" for topic in coupling
-                     if recorder.counts.get(topic, 0) < total + 1]
-            summary.problems.append("recorder: messages of the run missing from the bag: " + ", ".join(short))
+            summary.problems.append("recorder: messages of the run missing from the bag: " + ", ".join(short()))
             if summary.exit_code == 0:
                 summary.exit_code = EXIT_RECORDING
-        summary.wall_s = ((supervisor.last_clock or t_start) - (supervisor.first_clock or t_start))
         for status in supervisor.statuses.values():
             summary.statuses[status["name"]] = status
             if status["level"] >= 2 and not any(status["message"] in p for p in summary.problems):
@@ -582,6 +583,8 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         if timed_from is not None and supervisor.last_clock is not None and supervisor.last_clock > timed_from[0]:
             summary.wall_s = supervisor.last_clock - timed_from[0]
             summary.timed_steps = max(summary.steps - timed_from[1] // step_ns, 0)
+        else:   # too short to have a second computed step: from the first stamp out
+            summary.wall_s = (supervisor.last_clock or t_start) - (supervisor.first_clock or t_start)
         summary.resets = supervisor.resets
         if progress is not None:
             progress.close()
