@@ -78,7 +78,11 @@ def test_the_monitor_dashboard_uses_the_same_names():
 def test_text_output_has_rounded_figures_and_units(capsys):
     assert main(["steady", "--wind", "12"]) == 0
     text = capsys.readouterr().out
-    assert not re.search(r"\d\.\d{6,}", text)  # no float noise such as 4999.9998399999995
+    # no float noise such as 4999.9998399999995: at most 6 significant digits in any figure
+    for number in re.findall(r"\d[\d.]*(?:e[+-]?\d+)?", text):
+        digits = number.split("e")[0].replace(".", "").lstrip("0")
+        assert len(digits) <= 6, number
+    assert "TwrBsMyt" in text  # the modal structure's OpenFAST channels (structure.model: auto)
     lines = dict(re.split(r"\s{2,}", line.strip(), maxsplit=1) for line in text.splitlines())
     assert lines["electrical power"] == "5000 kW" and lines["rotor speed"] == "12.1 rpm"
     assert lines["generator torque"].endswith(" kN m") and lines["wind speed"] == "12 m/s"

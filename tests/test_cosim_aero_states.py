@@ -8,7 +8,9 @@ import pytest
 
 from windtwin.cosim.plan import Plan, make_plan
 
-STEADY_8 = {"duration_s": 1.0, "wind": {"type": "steady", "speed": 8.0}, "controller": {"type": "static"}}
+# the paper's chain: the monolithic reference has no form for the modal structure's cut
+STEADY_8 = {"duration_s": 1.0, "wind": {"type": "steady", "speed": 8.0}, "controller": {"type": "static"},
+            "structure": {"model": "chain"}}
 
 
 @pytest.fixture(scope="module")

@@ -11,10 +11,11 @@ from windtwin.errors import SimulationError
 
 @pytest.fixture(scope="module")
 def steady_twin_result():
-    # the rotor-effective inflow: the trim is its equilibrium (per blade, the tower's potential
-    # flow makes the loads periodic)
+    # the rotor-effective inflow on the paper's chain: the trim is its equilibrium (per blade,
+    # the tower's potential flow makes the loads periodic; the modal structure's gravity and
+    # tilt make them periodic too: tests/test_modal_cosim.py)
     twin = build_twin(load_config({"duration_s": 2.0, "wind": {"type": "steady", "speed": 8.0},
-                                   "aero": {"inflow": "rotor_effective"}}))
+                                   "aero": {"inflow": "rotor_effective"}, "structure": {"model": "chain"}}))
     return twin, Master(twin).run(twin.n_steps)
 
 

@@ -6,6 +6,7 @@ the monolithic reference) and that a table naming a port that does not exist is 
 """
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,17 +18,40 @@ from windtwin.cosim.wiring import TWIN_WIRING, Connection, Wiring, topic_table_m
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
+CHAIN = {"structure": {"model": "chain"}}
+
+
 @pytest.fixture(scope="module")
 def twin():
-    return cached_plan({"duration_s": 1.0}).twin()
+    """The paper's chain on the NREL 5-MW: TWIN_WIRING."""
+    return cached_plan({"duration_s": 1.0, **CHAIN}).twin()
 
 
-def test_readme_topic_table_is_the_wiring_table(twin):
+def test_readme_topic_table_is_the_wiring_table():
+    from windtwin.cosim.wiring import MODAL_WIRING
+
+    default = cached_plan({"duration_s": 1.0}).twin()  # the embedded default runs the modal structure
+    assert default.wiring is MODAL_WIRING
     text = README.read_text()
     block = re.search(r"<!-- wiring-table[^\n]*-->\n(.*?)\n<!-- /wiring-table -->", text, re.S)
     assert block, "README.md lost its <!-- wiring-table --> markers"
-    assert block.group(1) == topic_table_markdown(twin.wiring, twin.units), \
+    assert block.group(1) == topic_table_markdown(default.wiring, default.units), \
         "README topic table and windtwin.cosim.wiring disagree: regenerate it with topic_table_markdown"
+
+
+@pytest.mark.parametrize("structure", ["chain", "modal"])
+def test_every_joint_state_names_each_entry_once(structure):
+    """A JointState's names are keys (rosbag2 and Foxglove index the arrays by them): none twice."""
+    from windtwin.bag.cdr import decode
+
+    twin = cached_plan({"duration_s": 1.0, "structure": {"model": structure}}).twin()
+    for node in twin.wiring.node_names:
+        topic = twin.wiring.topic_of(node)
+        outputs = twin.units[node].outputs()
+        message = decode(topic.type, twin.codec.encode(node, outputs, 0))
+        if "name" in message:
+            names = list(message["name"])
+            assert len(names) == len(set(names)), (structure, topic.name, names)
 
 
 def test_waits_and_readers_follow_from_the_connections():
@@ -70,6 +94,11 @@ def test_a_table_with_a_wrong_port_is_refused(twin):
     with pytest.raises(ValueError, match="two sources"):
         TWIN_WIRING.extended(connections=[Connection(("wind", "wind_speed"), ("aero", "wind_speed"))],
                              replace_inputs=False)
+    aero = TWIN_WIRING.topic_of("aero")
+    twice = replace(TWIN_WIRING, topics=tuple(replace(t, entries=t.entries + t.entries[:1]) if t is aero else t
+                                              for t in TWIN_WIRING.topics))
+    with pytest.raises(ValueError, match=r"aero/loads names blade1_elem1, .* more than once"):
+        twice.check_units(twin.units, twin.plan.dims)
     with pytest.raises(ValueError, match="not on the topic"):
         Wiring(TWIN_WIRING.nodes, TWIN_WIRING.topics,
                TWIN_WIRING.connections + (Connection(("rotor", "hub_force"), ("tower", "extra")),))
@@ -81,7 +110,7 @@ def test_monolithic_order_comes_from_the_declared_feedthrough(twin):
     # the rotor-effective inflow: with per-blade inflow the loads vary over the revolution (the
     # tower's potential flow), so the trimmed start is not a rest point of the drivetrain
     static = cached_plan({"duration_s": 1.0, "controller": {"type": "static"},
-                          "aero": {"inflow": "rotor_effective"}}).twin()
+                          "aero": {"inflow": "rotor_effective"}, **CHAIN}).twin()
     mono = MonolithicTwin(static)
     # state-only outputs first; then wind and the controller, the BEM, and the units it feeds
     assert mono.sequence.index("aero") < mono.sequence.index("rotor")
@@ -104,11 +133,16 @@ def test_monolithic_order_comes_from_the_declared_feedthrough(twin):
 
 
 def test_plan_round_trips_through_its_file(tmp_path):
-    plan = cached_plan({"duration_s": 1.0})
+    plan = cached_plan({"duration_s": 1.0, **CHAIN})
     again = Plan.load(plan.save(tmp_path / "p.npz"))
     assert again.digest() == plan.digest()
     a, b = plan.twin(nodes=["rotor"]).units["rotor"], again.twin(nodes=["rotor"]).units["rotor"]
     assert np.array_equal(a.unit.Phi, b.unit.Phi) and np.array_equal(a.state(), b.state())
+    modal = cached_plan({"duration_s": 1.0})  # the default: the modal rotor's sparse blocks
+    again = Plan.load(modal.save(tmp_path / "m.npz"))
+    a, b = modal.build("rotor"), again.build("rotor")
+    assert again.digest() == modal.digest() and again.summary["structure"] == "modal"
+    assert np.array_equal(a.model.blocks, b.model.blocks) and np.array_equal(a.state(), b.state())
 
 
 def test_a_cached_plan_serves_runs_of_another_length(tmp_path, monkeypatch):

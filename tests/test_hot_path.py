@@ -181,7 +181,15 @@ def test_checked_inputs_pass_their_own_units_check_only(twin):
         twin.units["controller"].check_inputs(0, other)
 
 
-def test_a_sum_that_overflows_is_left_to_the_units_check(twin):
+@pytest.fixture(scope="module")
+def chain_twin():
+    """The paper's chain: its tower takes the sum of the three blade root forces."""
+    return build_twin(load_config({"duration_s": 0.1, "wind": {"type": "steady", "speed": 8.0},
+                                   "structure": {"model": "chain"}}))
+
+
+def test_a_sum_that_overflows_is_left_to_the_units_check(chain_twin):
+    twin = chain_twin
     outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
     outputs["rotor"] = dict(outputs["rotor"], root_force=np.full(3, 1e308))   # finite, sum is not
     with np.errstate(over="ignore"):

@@ -151,16 +151,19 @@ def test_steady_json_of_the_modal_structure_carries_openfast_channels(capsys):
     assert 60.0 < channels["RotThrust"] - row["thrust_kn"] < 130.0
 
 
-def test_docs_topic_table_of_the_modal_twin_is_the_wiring_s(plan):
+def test_docs_topic_table_of_the_chain_twin_is_the_wiring_s():
+    """README.md has the default's (modal) table (tests/test_cosim_wiring.py); docs/structure.md
+    has the paper's chain's."""
     import re
 
-    from windtwin.cosim.wiring import MODAL_WIRING, topic_table_markdown
+    from windtwin.cosim.plan import cached_plan
+    from windtwin.cosim.wiring import TWIN_WIRING, topic_table_markdown
 
     text = (Path(__file__).parents[1] / "docs" / "structure.md").read_text()
-    block = re.search(r"<!-- modal-wiring-table[^\n]*-->\n(.*?)\n<!-- /modal-wiring-table -->", text, re.S)
-    assert block, "docs/structure.md lost its <!-- modal-wiring-table --> markers"
-    twin = plan.twin()
-    assert block.group(1) == topic_table_markdown(MODAL_WIRING, twin.units)
+    block = re.search(r"<!-- chain-wiring-table[^\n]*-->\n(.*?)\n<!-- /chain-wiring-table -->", text, re.S)
+    assert block, "docs/structure.md lost its <!-- chain-wiring-table --> markers"
+    twin = cached_plan({"duration_s": 1.0, "structure": {"model": "chain"}}).twin()
+    assert block.group(1) == topic_table_markdown(TWIN_WIRING, twin.units)
 
 
 def test_tower_unit_free_decay_has_elastodyn_s_still_air_damping(plan):

@@ -20,6 +20,7 @@ DURATION_S = 3.0
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
+    """The embedded default: the NREL 5-MW on the modal structure (structure.model: auto)."""
     path = tmp_path_factory.mktemp("run") / "run.mcap"
     assert main(["simulate", "--duration", str(DURATION_S), "--out", str(path), "--quiet"]) == 0
     return path
@@ -30,12 +31,23 @@ def channels(bag):
     return read_channels(bag)
 
 
-def test_channels_equal_the_bag_series(bag, channels):
-    series = bag_series(bag)  # the plots' own reader of the same topics (log times, SI units)
-    # every channel the chain structure gives; the modal structure's own are missing
-    modal_only = {c.name for c in CHANNELS if c.source is None and c.modal is not None}
-    assert channels.names == tuple(c.name for c in CHANNELS if c.name not in modal_only)
-    assert set(channels.missing) == modal_only
+@pytest.fixture(scope="module")
+def chain_bag(tmp_path_factory):
+    """The same run on the paper's flap chain."""
+    folder = tmp_path_factory.mktemp("chain")
+    config = folder / "chain.yaml"
+    config.write_text("structure: {model: chain}\n")
+    path = folder / "run.mcap"
+    assert main(["simulate", "--config", str(config), "--duration", str(DURATION_S), "--out", str(path),
+                 "--quiet"]) == 0
+    return path
+
+
+# what only the chain gives: the root forces of its rotor/tower bond and the force on the tower top
+CHAIN_ONLY = {"YawBrFxp", "RootFxc1", "RootFxc2", "RootFxc3"}
+
+
+def _assert_channels_are_the_series(channels, series):
     assert len(channels.time) == int(DURATION_S * 100) + 1
     assert channels.time == pytest.approx(series["t_rotor_speed"], abs=1e-12)
     expected = {
@@ -53,11 +65,33 @@ def test_channels_equal_the_bag_series(bag, channels):
         assert channels.column(name) == pytest.approx(values, rel=1e-12, abs=1e-12), name
     tips = [channels.column(f"OoPDefl{b}") for b in (1, 2, 3)]
     assert np.mean(tips, axis=0) == pytest.approx(series["blade_tip_flap"], rel=1e-12)
+
+
+def test_channels_equal_the_bag_series(bag, channels):
+    series = bag_series(bag)  # the plots' own reader of the same topics (log times, SI units)
+    assert channels.names == tuple(c.name for c in CHANNELS if c.name not in CHAIN_ONLY)
+    assert set(channels.missing) == CHAIN_ONLY
+    _assert_channels_are_the_series(channels, series)
+    # the shaft force is the aerodynamic thrust plus the rotor's weight along the tilted shaft:
+    # 110 t (Jonkman 2009, Table 1-1) x g x sin(5 deg) = 94.0 kN, less what coning and the
+    # blades' deflection turn away from the shaft
+    weight = 110_000.0 * 9.80665 * math.sin(math.radians(5.0))
+    along = channels.column("RotThrust") * 1e3 - channels.column("RtAeroFxh")
+    assert np.mean(along) == pytest.approx(weight, rel=0.05)
+
+
+def test_chain_channels_equal_the_bag_series(chain_bag):
+    chain = read_channels(chain_bag)
+    # every channel the chain structure gives; the modal structure's own are missing
+    modal_only = {c.name for c in CHANNELS if c.source is None and c.modal is not None}
+    assert chain.names == tuple(c.name for c in CHANNELS if c.name not in modal_only)
+    assert set(chain.missing) == modal_only
+    _assert_channels_are_the_series(chain, bag_series(chain_bag))
     # the tower holds the three root forces of the step before (the coupling's hold); the
     # thrust channels are one quantity in kN and N
-    roots = sum(channels.column(f"RootFxc{b}") for b in (1, 2, 3))
-    assert channels.column("YawBrFxp")[1:] == pytest.approx(roots[:-1], rel=1e-9)
-    assert channels.column("RotThrust") * 1e3 == pytest.approx(channels.column("RtAeroFxh"), rel=1e-12)
+    roots = sum(chain.column(f"RootFxc{b}") for b in (1, 2, 3))
+    assert chain.column("YawBrFxp")[1:] == pytest.approx(roots[:-1], rel=1e-9)
+    assert chain.column("RotThrust") * 1e3 == pytest.approx(chain.column("RtAeroFxh"), rel=1e-12)
 
 
 def test_azimuth_advances_with_the_rotor_speed(channels):
@@ -132,7 +166,7 @@ def test_export_command(bag, channels, tmp_path, capsys):
     from openfast_io.FAST_output_reader import FASTOutputFile
 
     assert main(["export", str(bag), "--format", "outb", "-o", str(tmp_path / "a.outb")]) == 0
-    assert "23 channels x 301 steps (outb, FileID 4)" in capsys.readouterr().out
+    assert "31 channels x 301 steps (outb, FileID 4)" in capsys.readouterr().out
     assert FASTOutputFile(str(tmp_path / "a.outb")).info["attribute_names"] == list(channels.names)
     assert main(["export", str(bag), "-o", str(tmp_path / "b.csv"), "--channels", "GenPwr,RotSpeed"]) == 0
     assert next(csv.reader((tmp_path / "b.csv").open())) == ["Time", "GenPwr", "RotSpeed"]

@@ -9,7 +9,9 @@ embedded default, the recorded overrides merged in, no bag from the config), run
 Main's aero unit was quasi-steady; dynamic inflow is on by default since issue 10 (docs/aero.md),
 which changes the default's bytes by design. Every case therefore runs with
 `aero: {dynamic_inflow: off, inflow: rotor_effective}` added (`QUASI_STEADY`), the
-configuration main's bytes belong to. main's bytes are the numpy kernel's: the cases pin it
+configuration main's bytes belong to. Main ran the paper's flap chain on every turbine; real
+turbines run the modal structure by default since issue 10 (docs/structure.md), so every case
+adds `structure: {model: chain}` (`MAIN_STRUCTURE`) too. main's bytes are the numpy kernel's: the cases pin it
 (`WINDTWIN_KERNEL=numpy`), since the compiled default agrees with it to round-off only
 (`windtwin.aero.compiled`, docs/performance.md).
 """
@@ -39,6 +41,7 @@ TWIN_TOPICS = ["/wt1/" + t for t in ("wind/inflow", "aero/loads", "rotor/state",
 MAIN_LAYOUT = replace(TWIN_WIRING, topics=tuple(
     replace(t, entries=tuple(e for e in t.entries if e.names != ELEMENTS_IP)) for t in TWIN_WIRING.topics))
 QUASI_STEADY = {"aero": {"dynamic_inflow": "off", "inflow": "rotor_effective"}}   # main's aero model (module docstring)
+MAIN_STRUCTURE = {"structure": {"model": "chain"}}   # main's structure (module docstring)
 # issue 10: the DISCON adapter passes the hub wind speed (record 27, 0 on main) and the azimuth
 # (record 60) to ROSCO, which changed the discon case's bytes by design: its digest was made
 # again after that change (its entry says so under "regenerated")
@@ -67,6 +70,7 @@ def _config(case: dict) -> dict:
     cfg = load_config(REPO / path if path else None).to_dict()
     _merge(cfg, case["overrides"])
     _merge(cfg, QUASI_STEADY)
+    _merge(cfg, MAIN_STRUCTURE)
     cfg["outputs"]["bag"] = None
     return load_config(cfg)
 

@@ -20,9 +20,10 @@ def register(sub) -> None:
     p.add_argument("--wind", type=cli_number("mean_wind_speed"), help="mean wind speed (m/s)")
     p.add_argument("--curve", action="store_true", help="the whole power curve 3-25 m/s")
     p.add_argument("--elements", type=cli_number("elements"), default=3)
-    p.add_argument("--structure", choices=("chain", "modal"), default="chain",
-                   help="structural model: the paper's flap chain (default) or the modal structure, whose "
-                        "OpenFAST channels (OoPDefl1, RootMyc1, TwrBsMyt, ...) the point then carries")
+    p.add_argument("--structure", choices=("auto", "chain", "modal"), default="auto",
+                   help="structural model: the paper's flap chain or the modal structure, whose OpenFAST "
+                        "channels (OoPDefl1, RootMyc1, TwrBsMyt, ...) the point then carries; default auto: "
+                        "the chain for the paper preset and with --curve, the modes otherwise")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--out", default="out/power_curve", help="folder for the curve's table and plot")
     p.set_defaults(func=run_steady)
@@ -64,8 +65,8 @@ def run_steady(args) -> int:
     from windtwin.cosim.config import load_config
     from windtwin.cosim.twin import build_plant, trim_plant
 
-    plant = build_plant(load_config({"turbine": args.turbine, "elements": args.elements,
-                                     "structure": {"model": args.structure}}))
+    config = load_config({"turbine": args.turbine, "elements": args.elements, "structure": {"model": args.structure}})
+    plant = build_plant(config)
     if args.curve and args.structure == "modal":
         raise InputError("--structure", args.structure, "chain with --curve (the modal structure gives single points)")
     if args.curve:
@@ -86,7 +87,7 @@ def run_steady(args) -> int:
     from windtwin.cosim.steady import steady_row
 
     op = trim_plant(plant, args.wind)
-    if args.structure == "modal":
+    if config.structure.resolved(plant.turbine) == "modal":
         from windtwin.cosim.steady import modal_steady_row
 
         row = modal_steady_row(plant, args.wind, op)

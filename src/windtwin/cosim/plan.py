@@ -261,14 +261,15 @@ def make_plan(config=None) -> Plan:
     from windtwin.cosim.config import load_config
 
     config = load_config(config)  # a RunConfig comes back as it is
-    if config.structure.model == "modal":
-        from windtwin.cosim.modal_plan import check_rate
-
-        check_rate(config.rate_hz)
     step_ns = config.step_ns
     h = step_ns * 1e-9
     plant = build_plant(config)
     turbine = plant.turbine
+    structure = config.structure.resolved(turbine)
+    if structure == "modal":
+        from windtwin.cosim.modal_plan import check_rate
+
+        check_rate(config.rate_hz)
     nb, ne = turbine.n_blades, plant.n_elements
 
     wind = units.WindUnit(config.wind.to_dict(), turbine.hub_height, 2.0 * turbine.tip_radius,
@@ -300,7 +301,8 @@ def make_plan(config=None) -> Plan:
     }
     summary = {"operating_point": op.as_dict() if op is not None else None}
     wiring, dims = DEFAULT_WIRING, {"blades": nb, "elements": ne}
-    if config.structure.model == "modal":
+    summary["structure"] = structure
+    if structure == "modal":
         from windtwin.cosim.modal_plan import modal_specs
 
         modal = modal_specs(plant, h, op)

@@ -8,6 +8,7 @@ a `diagnostics` message once per simulated second with the energy residual of ea
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -149,16 +150,20 @@ def bag_series(path: str | Path, namespace: str | None = None) -> dict[str, np.n
     out["t_pitch"], out["pitch"] = js(CONTROL, "pitch", "position")
     out["t_generator_torque"], out["generator_torque"] = js(CONTROL, "generator_torque", "effort")
     out["t_power"], out["electrical_power"] = js(CONTROL, "electrical_power", "effort")
-    out["t_tower"], out["tower_top_fa"] = js(TOWER, "tower_top_fa", "position")
-    tips = []
+    names = {rel: set(rows[rel][0][1]["name"]) for rel in (TOWER, ROTOR) if rel in rows}
+    # the tower top and the blade tips: the modal structure's OpenFAST channels (TTDspFA, OoPDefl
+    # at the tip), else the chain's (its first mode's top, the outer element of each blade)
+    top = "TTDspFA" if "TTDspFA" in names.get(TOWER, ()) else "tower_top_fa"
+    out["t_tower"], out["tower_top_fa"] = js(TOWER, top, "position")
     if ROTOR in rows:
-        names = list(rows[ROTOR][0][1]["name"])
-        tip = [n for n in names if n.endswith("_elem" + str(max(int(x.split("elem")[1]) for x in names if "elem" in x)))]
-        for name in tip:
-            t, v = js(ROTOR, name, "position")
-            tips.append(v)
-        out["t_tip"] = t
-        out["blade_tip_flap"] = np.mean(tips, axis=0) if tips else np.array([])
+        tips = sorted(n for n in names[ROTOR] if n.endswith("_tip"))
+        if not tips:
+            elements = [n for n in names[ROTOR] if re.fullmatch(r"blade\d+_elem\d+", n)]
+            outer = max(int(n.rpartition("elem")[2]) for n in elements)
+            tips = sorted(n for n in elements if n.endswith(f"_elem{outer}"))
+        series = [js(ROTOR, name, "position") for name in tips]
+        out["t_tip"] = series[0][0] if series else np.array([])
+        out["blade_tip_flap"] = np.mean([v for _, v in series], axis=0) if series else np.array([])
     if DIAGNOSTICS_TOPIC in rows:
         t, e = [], []
         for stamp, msg in rows[DIAGNOSTICS_TOPIC]:

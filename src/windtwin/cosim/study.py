@@ -26,6 +26,9 @@ STUDY_CONFIG = {
     "turbine": "nrel5mw",
     "wind": {"type": "eog", "speed": 9.0, "t_start": 2.0, "iec_class": "I", "turbulence_category": "B"},
     "controller": {"type": "static"},
+    # the paper's chain: the modal structure's cut (docs/structure.md) has no monolithic form,
+    # its rotor and drivetrain each feed a port of the other straight through
+    "structure": {"model": "chain"},
 }
 
 METRICS = (

@@ -284,6 +284,11 @@ class Wiring:
             for p in unit.input_ports:
                 self.input_source(node, p.name)  # every input has a source
             topic = self.topic_of(node)
+            names = topic.names(dims)
+            twice = sorted({n for n in names if names.count(n) > 1})
+            if twice:
+                raise ValueError(f"wiring: {topic.name} names {', '.join(twice)} more than once "
+                                 "(a JointState's names must be distinct)")
             for name, places in topic.port_fields().items():
                 p = port(node, name, True)
                 for group, _ in places:
@@ -366,7 +371,6 @@ TWIN_WIRING = Wiring(
 
 
 # -- the modal structure's table (structure.model: modal) -----------------------------------------
-ELEMENTS_IP = "blade{b}_elem{i}_ip"
 MODAL_UNITS = "windtwin.cosim.modal_units"
 _KEPT_NODES = ("wind", "controller", "aero", "drivetrain")
 
@@ -387,8 +391,7 @@ MODAL_WIRING = replace(
     topics=(
         TWIN_WIRING.topic_of("wind"),
         TWIN_WIRING.topic_of("controller"),
-        replace(TWIN_WIRING.topic_of("aero"), entries=TWIN_WIRING.topic_of("aero").entries[:1] + (
-            Entries(ELEMENTS_IP, effort="element_force_ip"),) + TWIN_WIRING.topic_of("aero").entries[1:]),
+        TWIN_WIRING.topic_of("aero"),  # it carries the in-plane element forces for either structure
         Topic("rotor/state", JOINT_STATE, "rotor", entries=(
             Entries(ELEMENTS, velocity="element_velocity"),
             Entries(ELEMENTS_IP, velocity="element_velocity_ip"),

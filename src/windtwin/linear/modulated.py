@@ -91,6 +91,13 @@ class ModulatedLinear:
         self.n, self.m = len(self.states), len(self.inputs)
         self.h, self.substeps = float(h), int(substeps)
         self.x = np.zeros(self.n) if x0 is None else np.array(x0, dtype=float)
+        # K is summed over the entries some monomial reaches (800 of 2500 for the NREL 5-MW
+        # rotor): one matrix-vector product, in the order np.tensordot over all entries sums
+        n_mono, rows, cols = self.blocks.shape
+        flat = self.blocks.reshape(n_mono, rows * cols)
+        self._shape = (rows, cols)
+        self._used = np.flatnonzero(np.any(flat != 0.0, axis=0))
+        self._reached = np.ascontiguousarray(flat[:, self._used])
 
     def spec(self) -> dict:
         return {"states": self.states, "inputs": self.inputs, "outputs": self.outputs,
@@ -101,7 +108,9 @@ class ModulatedLinear:
         """[[A B f]; [C D g]] at the signals."""
         features = np.array([math.cos(psi), math.sin(psi), math.cos(pitch), math.sin(pitch), omega])
         weights = np.prod(features ** self.exponents, axis=1)
-        return np.tensordot(weights, self.blocks, axes=1)
+        K = np.zeros(self._shape)
+        K.flat[self._used] = weights @ self._reached
+        return K
 
     def rates(self, K: np.ndarray, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         n = self.n
@@ -109,25 +118,22 @@ class ModulatedLinear:
 
     def step(self, K: np.ndarray, u: np.ndarray, du: np.ndarray | None = None) -> None:
         """Advance x over one step with the signals (K) held and the inputs u held (RK4), or,
-        with du, the inputs moving linearly from u to u + du over the step."""
-        dt = self.h / self.substeps
+        with du, the inputs moving linearly from u to u + du over the step. The inputs' part
+        of the rates, B u + f, moves linearly too, so it is formed once per substep."""
+        n, dt = self.n, self.h / self.substeps
+        A = K[:n, :n]
+        B = K[:n, n:n + self.m]
+        forced = B @ u + K[:n, -1]
+        drift = np.zeros(n) if du is None else B @ (du / self.substeps)
         x = self.x
-        if du is None:
-            for _ in range(self.substeps):
-                k1 = self.rates(K, x, u)
-                k2 = self.rates(K, x + 0.5 * dt * k1, u)
-                k3 = self.rates(K, x + 0.5 * dt * k2, u)
-                k4 = self.rates(K, x + dt * k3, u)
-                x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        else:
-            rate = du / self.substeps
-            for s in range(self.substeps):
-                u0 = u + s * rate
-                k1 = self.rates(K, x, u0)
-                k2 = self.rates(K, x + 0.5 * dt * k1, u0 + 0.5 * rate)
-                k3 = self.rates(K, x + 0.5 * dt * k2, u0 + 0.5 * rate)
-                k4 = self.rates(K, x + dt * k3, u0 + rate)
-                x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        for s in range(self.substeps):
+            start = forced + s * drift
+            middle = start + 0.5 * drift
+            k1 = A @ x + start
+            k2 = A @ (x + 0.5 * dt * k1) + middle
+            k3 = A @ (x + 0.5 * dt * k2) + middle
+            k4 = A @ (x + dt * k3) + (start + drift)
+            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         self.x = x
 
     def output(self, K: np.ndarray, u: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:

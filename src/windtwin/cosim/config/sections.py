@@ -202,7 +202,10 @@ class OutputsSection(Section):
         return out
 
 
-STRUCTURE_MODELS = ("chain", "modal")
+STRUCTURE_MODELS = ("auto", "chain", "modal")
+# `auto` runs the paper's chain on the paper's turbine (the preset's name, kept by its copies)
+# and ElastoDyn's modes on real turbines
+PAPER_TURBINE = "paper"
 
 
 def _structure_model(value, key, source):
@@ -216,9 +219,18 @@ class StructureSection(Section):
     """`structure:` which structural model runs (docs/structure.md): `chain`, the paper's
     lumped flap chains and one fore-aft tower mode; `modal`, ElastoDyn's degrees of freedom
     (blade flap 1, flap 2, edge 1 at each blade's azimuth with gravity; tower fore-aft 1 and 2,
-    side-to-side 1: windtwin.cosim.modal_units)."""
+    side-to-side 1: windtwin.cosim.modal_units); `auto` (the default), the chain for the
+    paper's turbine and the modes for every other turbine (`resolved`)."""
 
-    model: str = setting("chain", _structure_model)
+    model: str = setting("auto", _structure_model)
+
+    def resolved(self, turbine) -> str:
+        """The model that runs on `turbine` (a windtwin.turbine.model.Turbine): `auto` is the
+        chain on the paper's turbine (named `paper`, as the preset and its copies are), the
+        modes on any other."""
+        if self.model != "auto":
+            return self.model
+        return "chain" if turbine.name == PAPER_TURBINE else "modal"
 
 
 def turbine_name(value, key, source):
