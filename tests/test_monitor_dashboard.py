@@ -42,6 +42,25 @@ def _latest():
     }
 
 
+def test_summarize_reads_the_modal_structure_s_tips_and_tower_top():
+    """The modal twin (the default on real turbines) has no element positions and no
+    tower_top_fa: the tips are `blade{b}_tip` (OoPDefl), the tower top `TTDspFA`."""
+    from windtwin.cosim.wiring import MODAL_WIRING
+
+    dims = {"blades": 3, "elements": 2, "tower_modes": 3}
+    rotor_names = MODAL_WIRING.topic("rotor/state").names(dims)
+    position = [0.0] * len(rotor_names)
+    for b, tip in enumerate((3.1, 3.2, 3.0), start=1):
+        position[rotor_names.index(f"blade{b}_tip")] = tip
+    tower_names = MODAL_WIRING.topic("tower/state").names(dims)
+    tower = [0.5 if n == "TTDspFA" else 0.01 for n in tower_names]
+    latest = dict(_latest(), **{"rotor/state": _joint(rotor_names, position),
+                                "tower/state": _joint(tower_names, tower)})
+    dash = monitor.summarize(latest, arrivals=[])
+    assert dash["blade_tip_flap_m"] == {"blade1": 3.1, "blade2": 3.2, "blade3": 3.0}
+    assert dash["tower_top_fa_m"] == 0.5
+
+
 def test_summarize_converts_units_and_picks_entries_by_name():
     dash = monitor.summarize(_latest(), arrivals=[])
     # pi rad/s = 30 rpm exactly (1 rpm = 2 pi / 60 rad/s).

@@ -194,6 +194,24 @@ def test_scene_moves_with_the_tower_top_and_round_trips_through_cdr(nrel):
         scene(g, values, rotor, "wt1/ground", 5, deflection_scale=float("nan"))
 
 
+def test_scene_draws_the_modal_structure_s_tips(nrel):
+    """The modal rotor/state has tips (OoPDefl), no element positions: each blade ends at its
+    tip's deflection along the shaft, between them a tip-loaded cantilever's shape."""
+    g = TurbineGeometry.from_turbine(nrel, 3)
+    names = [f"blade{b}_elem{i}" for b in (1, 2, 3) for i in (1, 2, 3)] + [f"blade{b}_tip" for b in (1, 2, 3)]
+    rotor = {"name": names, "position": [0.0] * 9 + [3.0, 3.5, 4.0]}
+    values = {"TTDspFA": 0.0, "Azimuth": 0.0}
+    blades = {m["id"]: np.array([[p["x"], p["y"], p["z"]] for p in m["points"]])
+              for m in scene(g, values, rotor, "wt1/ground", 0)["markers"] if m["id"] >= FIRST_BLADE_ID}
+    for b, tip in enumerate((3.0, 3.5, 4.0)):
+        straight = blade_points(g, 2 * math.pi * b / 3, np.zeros(3))
+        flap = (blades[FIRST_BLADE_ID + b] - straight) @ g.shaft
+        assert flap[0] == pytest.approx(0.0, abs=1e-12) and flap[-1] == pytest.approx(tip)
+        xi = (np.array(g.element_radius) - g.hub_radius) / (g.tip_radius - g.hub_radius)
+        assert flap[1:-1] == pytest.approx(tip * xi**2 * (3 - xi) / 2)
+        assert np.all(np.diff(flap) > 0)
+
+
 def test_element_deflections_by_name_not_position():
     rotor = {"name": ["blade2_elem1", "blade1_elem2", "blade1_root"], "position": [0.5, 0.25, 9.0]}
     got = element_deflections(rotor, 2, 2)

@@ -5,7 +5,8 @@ turbine's data; `scene(geometry, values, rotor_state, frame_id, stamp_ns)` gives
 visualization_msgs/msg/MarkerArray (a dict for `windtwin.bag.cdr.encode`) of one step, moved
 by what the twin computed: the tower-top fore-aft displacement (channel TTDspFA), the rotor
 azimuth (channel Azimuth, from drivetrain/state `rotor` position) and the flap deflection of
-every blade element (rotor/state `blade{b}_elem{i}` position). `values` are the step's
+every blade element (rotor/state `blade{b}_elem{i}` position) or, with the modal structure, of
+every tip (`blade{b}_tip`, drawn along a tip-loaded cantilever's shape). `values` are the step's
 channels (`windtwin.outputs.channels.step_values`), so the view reads the twin's topics
 through the same table as `windtwin export`.
 
@@ -152,22 +153,44 @@ def _finite(value: float, default: float = 0.0) -> float:
     return float(value) if value is not None and math.isfinite(value) else default
 
 
-def blade_points(geometry: TurbineGeometry, azimuth: float, deflections: np.ndarray) -> np.ndarray:
-    """(n_elements + 2, 3) points of one blade, root to tip, undisplaced rotor centre."""
+def blade_points(geometry: TurbineGeometry, azimuth: float, deflections: np.ndarray,
+                 tip: float | None = None) -> np.ndarray:
+    """(n_elements + 2, 3) points of one blade, root to tip, undisplaced rotor centre; the tip's
+    deflection `tip` where the twin gives it (the modal structure's OoPDefl), else the last
+    segment's slope carried on."""
     radius = np.array([geometry.hub_radius, *geometry.element_radius])
     flap = np.concatenate([[0.0], np.nan_to_num(np.asarray(deflections, dtype=float))])
     slope = (flap[-1] - flap[-2]) / (radius[-1] - radius[-2])
     radius = np.append(radius, geometry.tip_radius)
-    flap = np.append(flap, flap[-1] + slope * (geometry.tip_radius - radius[-2]))
+    flap = np.append(flap, flap[-1] + slope * (geometry.tip_radius - radius[-2]) if tip is None else tip)
     axis = geometry.blade_axis(azimuth)
     return geometry.apex + radius[:, None] * axis + flap[:, None] * geometry.shaft
+
+
+def cantilever_shape(xi: np.ndarray) -> np.ndarray:
+    """The deflection of a uniform cantilever under a tip load, 1 at the tip (xi = 1): a
+    drawing's shape between root and a deflected tip (Timoshenko and Gere, Mechanics of
+    Materials, the tip-loaded cantilever: y(x) = P x^2 (3 L - x) / (6 E I))."""
+    return xi**2 * (3.0 - xi) / 2.0
+
+
+def modal_tips(rotor_state: Mapping | None, n_blades: int) -> list[float] | None:
+    """The tip deflections of the modal structure's rotor/state (`blade{b}_tip` positions), or
+    None where the message has none (the chain's)."""
+    if not rotor_state:
+        return None
+    names, positions = list(rotor_state.get("name", ())), list(rotor_state.get("position", ()))
+    tips = [names.index(f"blade{b}_tip") if f"blade{b}_tip" in names else None for b in range(1, n_blades + 1)]
+    if any(k is None or k >= len(positions) for k in tips):
+        return None
+    return [float(positions[k]) for k in tips]
 
 
 def tower_points(geometry: TurbineGeometry, top_displacement: float) -> np.ndarray:
     """(TOWER_POINTS, 3) points of the tower line, base to top (cantilever tip-load shape)."""
     xi = np.linspace(0.0, 1.0, TOWER_POINTS)
     z = geometry.tower_top - geometry.tower_height * (1.0 - xi)
-    x = top_displacement * xi**2 * (3.0 - xi) / 2.0
+    x = top_displacement * cantilever_shape(xi)
     return np.column_stack([x, np.zeros_like(x), z])
 
 
@@ -216,7 +239,15 @@ def scene(geometry: TurbineGeometry, values: Mapping[str, float], rotor_state: M
     top = deflection_scale * _finite(values.get("TTDspFA"))
     azimuth = math.radians(_finite(values.get("Azimuth")))
     n_elements = len(geometry.element_radius)
-    flap = deflection_scale * element_deflections(rotor_state, geometry.n_blades, n_elements)
+    tips = modal_tips(rotor_state, geometry.n_blades)
+    if tips is None:
+        flap = deflection_scale * element_deflections(rotor_state, geometry.n_blades, n_elements)
+        tips = [None] * geometry.n_blades
+    else:  # the modal structure gives the tips: drawn along the cantilever's shape
+        tips = [deflection_scale * _finite(t) for t in tips]
+        span = geometry.tip_radius - geometry.hub_radius
+        shape = cantilever_shape((np.asarray(geometry.element_radius) - geometry.hub_radius) / span)
+        flap = np.outer(tips, shape)
     shift = np.array([top, 0.0, 0.0])
     width = 2.0 * geometry.hub_radius
     half_tilt = geometry.tilt / 2.0
@@ -236,5 +267,5 @@ def scene(geometry: TurbineGeometry, values: Mapping[str, float], rotor_state: M
         psi = azimuth + 2.0 * math.pi * b / geometry.n_blades
         color = COLORS["blade1"] if b == 0 else COLORS["blade"]
         markers.append(_marker(header, FIRST_BLADE_ID + b, "LINE_STRIP", color, (width / 2, 0, 0),
-                               points=blade_points(geometry, psi, flap[b]) + shift))
+                               points=blade_points(geometry, psi, flap[b], tips[b]) + shift))
     return {"markers": markers}

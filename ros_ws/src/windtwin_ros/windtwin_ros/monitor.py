@@ -33,6 +33,8 @@ from .topics import COUPLING_TOPIC, TWIN_TOPICS, drain, option_namespace, stamp_
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _BLADE_ELEMENT = re.compile(r"^blade(\d+)_elem(\d+)$")
+_BLADE_TIP = re.compile(r"^blade(\d+)_tip$")
+TIP = 10**9  # the tip entry ranks above every element
 _RESIDUAL_KEY = re.compile("energy_residual_j", re.IGNORECASE)
 
 
@@ -56,19 +58,28 @@ def stamp_ns(stamp: Mapping | None) -> int | None:
 
 
 def tip_deflections(rotor_state: Mapping | None) -> dict[str, float]:
-    """Flap displacement of the outermost element of each blade (`blade{b}_elem{i}`, max i)."""
+    """Out-of-plane tip deflection of each blade: the modal structure's `blade{b}_tip` (OpenFAST
+    OoPDefl), else the flap displacement of the chain's outermost element (`blade{b}_elem{i}`,
+    max i)."""
     if not rotor_state:
         return {}
     tips: dict[int, tuple[int, float]] = {}
     positions = list(rotor_state.get("position", ()))
     for k, name in enumerate(rotor_state.get("name", ())):
-        match = _BLADE_ELEMENT.match(name)
+        match = _BLADE_TIP.match(name) or _BLADE_ELEMENT.match(name)
         if not match or k >= len(positions):
             continue
-        blade, element = int(match.group(1)), int(match.group(2))
+        blade = int(match.group(1))
+        element = TIP if match.re is _BLADE_TIP else int(match.group(2))
         if blade not in tips or element > tips[blade][0]:
             tips[blade] = (element, float(positions[k]))
     return {f"blade{b}": tips[b][1] for b in sorted(tips)}
+
+
+def tower_top_fa(tower_state: Mapping | None) -> float | None:
+    """Tower-top fore-aft displacement: the modal tower's `TTDspFA`, else the chain's `tower_top_fa`."""
+    value = _joint(tower_state, "TTDspFA", "position")
+    return _joint(tower_state, "tower_top_fa", "position") if value is None else value
 
 
 def _level(value: Any) -> int:
@@ -185,7 +196,7 @@ def summarize(latest: Mapping[str, Mapping], arrivals: Sequence[tuple[float, int
         "generator_torque_knm": scaled(_joint(command, "generator_torque", "effort"), 1e-3),
         "electrical_power_kw": scaled(_joint(command, "electrical_power", "effort"), 1e-3),
         "pitch_deg": scaled(_joint(command, "pitch", "position"), 180.0 / math.pi),
-        "tower_top_fa_m": _joint(tower, "tower_top_fa", "position"),
+        "tower_top_fa_m": tower_top_fa(tower),
         "blade_tip_flap_m": tip_deflections(latest.get("rotor/state")),
         "step_rate_hz": step_rate,
         "real_time_factor": rtf,
