@@ -4,7 +4,9 @@ Prints steps per second and real-time factor with the numpy and the compiled BEM
 (`WINDTWIN_KERNEL=numpy|numba`, `windtwin.aero.compiled`) in the same run, on wall and on CPU
 time (the machine is shared: CPU time is the less disturbed figure), the share of the step
 each subsystem takes, and the same with every message encoded and recorded to MCAP (what
-`windtwin simulate` does). Each figure is the best of --rounds runs.
+`windtwin simulate` does); then the compiled default on the paper's flap chain
+(`structure: {model: chain}`) beside the default's modal structure, the cost of the modes.
+Each figure is the best of --rounds runs.
 Run: .venv/bin/python benchmarks/bench_twin.py [--duration S] [--rounds R]
 """
 
@@ -69,6 +71,16 @@ def main() -> None:
                 print("  share of the step: " + ", ".join(f"{k} {100 * v / total:.1f} %" for k, v in share.items()))
         if len(kernels) == 2:
             print(f"  numba / numpy on CPU time ({label}): {best['numpy'][2] / best['numba'][2]:.2f}x")
+    kernel = kernels[-1]
+    chain = load_config({"structure": {"model": "chain"}}, duration_s=args.duration)
+    cpu = {"default": [], "chain": []}
+    for _ in range(args.rounds):
+        for name, c in (("default", cfg), ("chain", chain)):
+            steps, _, seconds, _ = run(c, kernel, False)
+            cpu[name].append(steps / seconds)
+    modal, flap = max(cpu["default"]), max(cpu["chain"])
+    print(f"structure, {kernel}: default (modal) {modal:6.0f} per CPU s, chain {flap:6.0f} per CPU s, "
+          f"modal / chain {modal / flap:.2f}")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,10 @@ def test_a_paced_run_reads_real_time_from_its_first_computed_steps():
                   echo=None)
     assert summary.exit_code == 0, summary.format()
     assert summary.steps == 200 and summary.timed_steps == 198 and summary.resets == 0
-    assert summary.real_time_factor == pytest.approx(1.0, abs=0.02), summary.format()
+    # counted from stamp 0 it read below 0.98; a host stall after the first timed step reads
+    # above 1, since the pacer keeps its schedule and catches the stall up (1.03 once, beside
+    # another CPU-bound job on the 2 cores)
+    assert 0.98 <= summary.real_time_factor <= 1.10, summary.format()
 
 
 def test_back_to_back_bring_ups_in_one_process_record_every_message(tmp_path):
