@@ -91,7 +91,7 @@ class ModulatedLinear:
         self.n, self.m = len(self.states), len(self.inputs)
         self.h, self.substeps = float(h), int(substeps)
         self.x = np.zeros(self.n) if x0 is None else np.array(x0, dtype=float)
-        # K is summed over the entries some monomial reaches (800 of 2500 for the NREL 5-MW
+        # K is summed over the entries some monomial reaches (797 of 2501 for the NREL 5-MW
         # rotor): one matrix-vector product, in the order np.tensordot over all entries sums
         n_mono, rows, cols = self.blocks.shape
         flat = self.blocks.reshape(n_mono, rows * cols)
