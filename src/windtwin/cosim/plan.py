@@ -255,6 +255,25 @@ def aero_spec(config, n_elements: int, rho: float, start: dict) -> dict:
     return AeroUnit(**spec).spec()
 
 
+def chain_specs(plant, h: float, op=None) -> dict:
+    """Specs of the paper's structure (structure.model: chain): the rotor of flap chains, the
+    drivetrain and the tower's first fore-aft mode, trimmed at the operating point `op` (the
+    rotor under the trimmed element forces, the tower under the rotor's hub force); the modal
+    structure's are `windtwin.cosim.modal_plan.modal_specs`."""
+    from windtwin.cosim import subsystems as units
+
+    nb, ne = plant.turbine.n_blades, plant.n_elements
+    rotor = units.RotorUnit.from_blade(plant.blade_ss, nb, ne, h, plant.reduced.blade)
+    drive = units.DrivetrainUnit.from_bond_graph(plant.drivetrain_ss, h, plant.reduced.drivetrain)
+    tower = units.TowerUnit.from_bond_graph(plant.tower_ss, h, plant.reduced.tower)
+    if op is not None:
+        rotor.trim({"element_force": np.asarray(op.bem.element_force, dtype=float).ravel(),
+                    "hub_velocity": np.zeros(1)})
+        tower.trim(float(rotor.outputs()["hub_force"][0]))
+        drive.trim(op.aero_torque, op.generator_torque, op.rotor_speed)
+    return {"rotor": rotor.spec(), "drivetrain": drive.spec(), "tower": tower.spec()}
+
+
 def make_plan(config=None) -> Plan:
     """The plan of one turbine's twin (anything `windtwin.cosim.config.load_config` takes)."""
     from windtwin.cosim import subsystems as units
@@ -274,10 +293,6 @@ def make_plan(config=None) -> Plan:
 
     wind = units.WindUnit(config.wind.to_dict(), turbine.hub_height, 2.0 * turbine.tip_radius,
                           _wind_record_s(config))
-    rotor = units.RotorUnit.from_blade(plant.blade_ss, nb, ne, h, plant.reduced.blade)
-    drive = units.DrivetrainUnit.from_bond_graph(plant.drivetrain_ss, h, plant.reduced.drivetrain)
-    tower = units.TowerUnit.from_bond_graph(plant.tower_ss, h, plant.reduced.tower)
-
     op = None
     u0 = float(wind.wind.speed(0.0))
     aero_start = {"wind_speed": np.array([u0]), "rotor_speed": np.zeros(1), "pitch": np.zeros(1),
@@ -285,30 +300,24 @@ def make_plan(config=None) -> Plan:
     initial = None
     if config.initial.trim:
         op = trim_plant(plant, u0)
-        rotor.trim({"element_force": np.asarray(op.bem.element_force, dtype=float).ravel(),
-                    "hub_velocity": np.zeros(1)})
-        tower.trim(float(rotor.outputs()["hub_force"][0]))
-        drive.trim(op.aero_torque, op.generator_torque, op.rotor_speed)
         initial = {"generator_speed": op.generator_speed, "pitch": op.pitch, "torque": op.generator_torque}
         aero_start.update(rotor_speed=np.array([op.rotor_speed]), pitch=np.array([op.pitch]))
     specs = {
         "wind": wind.spec(),
         "controller": {"controller": plant.controller, "initial": initial},
         "aero": aero_spec(config, ne, float(turbine.air_density), aero_start),
-        "rotor": rotor.spec(),
-        "drivetrain": drive.spec(),
-        "tower": tower.spec(),
     }
-    summary = {"operating_point": op.as_dict() if op is not None else None}
+    summary = {"operating_point": op.as_dict() if op is not None else None, "structure": structure}
     wiring, dims = DEFAULT_WIRING, {"blades": nb, "elements": ne}
-    summary["structure"] = structure
     if structure == "modal":
         from windtwin.cosim.modal_plan import modal_specs
 
-        modal = modal_specs(plant, h, op)
-        dims.update(modal.pop("dims"))
-        specs.update(modal)
+        structural = modal_specs(plant, h, op)
+        dims.update(structural.pop("dims"))
         wiring = MODAL_WIRING
+    else:
+        structural = chain_specs(plant, h, op)
+    specs.update((node, structural[node]) for node in ("rotor", "drivetrain", "tower"))
     return Plan(config, wiring, dims, step_ns, config.n_steps, config.namespace, specs, summary, plant=plant, trim=op)
 
 
