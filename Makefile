@@ -17,9 +17,9 @@ $(STAMP): requirements.lock requirements-data.lock pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps -e ros_ws/src/windtwin_ros
 	touch $(STAMP)
 
-# the compiled aero kernel (numba, the default: windtwin.aero.compiled) compiled once into its
-# cache, so that no run and no test pays the compilation; again whenever its source changes
-$(WARM): $(STAMP) src/windtwin/aero/jitted.py
+# the compiled kernels (numba, the default: windtwin.compiled) compiled once into their cache, so
+# that no run and no test pays the compilation; again whenever their source changes
+$(WARM): $(STAMP) src/windtwin/aero/jitted.py src/windtwin/linear/jitted.py
 	$(BIN)/python -m windtwin.cosim.warm_kernel
 	touch $(WARM)
 

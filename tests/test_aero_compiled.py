@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import windtwin.compiled
 from windtwin.aero import BEM
 from windtwin.aero import compiled
 from windtwin.errors import InputError
@@ -53,7 +54,7 @@ def test_the_switch_picks_the_path(kernels):
 def test_unset_means_numba_where_it_is_installed(monkeypatch):
     monkeypatch.delenv("WINDTWIN_KERNEL", raising=False)
     assert compiled.kernel_choice() == "numba"
-    monkeypatch.setattr(compiled, "_jitted", False)       # as load() leaves it without numba
+    monkeypatch.setattr(windtwin.compiled, "_numba", False)   # as load_numba() leaves it without numba
     assert compiled.kernel_choice() == "numpy"
     monkeypatch.undo()
     monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")

@@ -214,8 +214,9 @@ def test_holding_the_rotor_s_inputs_at_100_hz_lets_the_edge_drivetrain_mode_grow
     oscillation of the shaft torque grows, which is why the rotor extrapolates."""
     from windtwin.linear.modulated import ModulatedLinear
 
-    step = ModulatedLinear.step
-    monkeypatch.setattr(ModulatedLinear, "step", lambda self, K, u, du=None: step(self, K, u))
+    step_at = ModulatedLinear.step_at
+    monkeypatch.setattr(ModulatedLinear, "step_at",
+                        lambda self, psi, pitch, omega, u, du=None: step_at(self, psi, pitch, omega, u))
     run = Master(plan.twin()).run(4000)
     torque = run.outputs["rotor"]["hub_torque"][:, 0]
     early = torque[(run.t >= 5) & (run.t < 15)].std()

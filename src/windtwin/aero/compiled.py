@@ -13,7 +13,8 @@ The two paths agree to round-off: the same operations in the same order, except 
 sin, cos, exp, acos, atan2, hypot round differently from numpy's SIMD loops and where numpy's
 matmul sums in another order (docs/performance.md gives the effect on a run).
 
-Which path runs: `WINDTWIN_KERNEL=numba` (the default wherever numba is installed, as
+Which path runs (`windtwin.compiled.kernel_choice`, which the modal structure's compiled
+loops follow too): `WINDTWIN_KERNEL=numba` (the default wherever numba is installed, as
 `requirements.lock` installs it; extra `fast`, numba==0.68.1) or `numpy` (the reference, and the
 default without numba: its runs are byte-identical to main's digests, which
 `tests/test_regression_digests.py` pins it for). The choice is part of the plan digest
@@ -33,53 +34,18 @@ user run and no test pays the compilation.
 
 from __future__ import annotations
 
-import importlib.util
-import os
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from windtwin.errors import InputError
-
-KERNELS = ("numba", "numpy")
-CACHE_DIR = Path.home() / ".cache" / "windtwin" / "numba"
-
-
-def kernel_choice() -> str:
-    """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numba where it is
-    installed, else numpy. Unset, it does not import numba (0.5 s of CPU): the plan digest asks
-    in every node process, and only the aero node runs the kernel."""
-    value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower()
-    if not value:
-        return "numba" if _jitted or (_jitted is None and importlib.util.find_spec("numba")) else "numpy"
-    if value not in KERNELS:
-        raise InputError("WINDTWIN_KERNEL", value, f"one of {', '.join(KERNELS)} (or unset: numba if installed)")
-    if value == "numba" and load() is None:
-        raise InputError("WINDTWIN_KERNEL", value, "numba installed (pip install numba==0.68.1), or numpy")
-    return value
-
-
-_jitted = None
+from windtwin import compiled as _compiled
+from windtwin.compiled import CACHE_DIR, KERNELS, kernel_choice  # noqa: F401  (this module's API)
 
 
 def load():
-    """The compiled functions (the module `aero.jitted`, built or loaded from the cache on
+    """The compiled aero functions (the module `aero.jitted`, built or loaded from the cache on
     first use), or None without numba."""
-    global _jitted
-    if _jitted is None:
-        os.environ.setdefault("NUMBA_CACHE_DIR", str(CACHE_DIR))
-        try:
-            import numba
-        except ImportError:
-            _jitted = False
-            return None
-        if not numba.config.CACHE_DIR:      # numba imported before us, without NUMBA_CACHE_DIR
-            numba.config.CACHE_DIR = str(CACHE_DIR)
-        from windtwin.aero import jitted
-
-        _jitted = jitted
-    return _jitted or None
+    return _compiled.load("windtwin.aero.jitted")
 
 
 def as_2d(x: np.ndarray) -> np.ndarray:

@@ -110,6 +110,7 @@ def modal_specs(plant, h: float, op=None) -> dict:
     params = dict(plant.reduced.drivetrain, J_ls=structure.spin_inertia)
     drive = DrivetrainUnit.from_bond_graph(state_space("drivetrain").numeric(params), h, params)
     if op is not None:
+        rotor.model.on_numpy(), tower.model.on_numpy()    # trimmed on numpy: the plan does not depend on the kernel
         rotor.trim({"element_force": np.asarray(op.bem.element_force, dtype=float).ravel(),
                     "element_force_ip": np.asarray(op.bem.element_inplane_force, dtype=float).ravel(),
                     "tower_velocity": np.zeros(len(TOWER_MODES)), "rotor_speed": np.array([op.rotor_speed]),

@@ -15,7 +15,8 @@ lets it be cut (docs/structure.md):
 - tower: the tower's Ritz modes (fore-aft 1 and 2, side-to-side 1) carrying the rigid
   rotor-nacelle, driven by the rotor's generalized forces, publishing their velocities.
 
-Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy only). The rotor turns its
+Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy, or its compiled loops under
+the numba kernel: windtwin.compiled). The rotor turns its
 azimuth with the held rotor speed: it steps with the signals at mid-step (psi + Omega h / 2)
 and publishes its outputs at the step's end (psi + Omega h), so its periodic loads keep their
 phase. Its linear inputs (element forces, tower velocities, rotor speed) are not held over the
@@ -114,6 +115,12 @@ class ModalRotorUnit(_ModalUnit):
         )
         self._rows = self._output_rows()
         self._cols = self._input_cols()
+        # outputs: y taken in port order at once, each port a slice of it; inputs: the linear
+        # ports concatenated in port order, then placed at their columns
+        self._gather = np.array([r for rows in self._rows.values() for r in rows], dtype=np.intp)
+        bounds = np.cumsum([0] + [len(rows) for rows in self._rows.values()])
+        self._slices = [(port, slice(a, b)) for port, a, b in zip(self._rows, bounds[:-1], bounds[1:])]
+        self._scatter = np.array([c for cols in self._cols.values() for c in cols], dtype=np.intp)
         self._start_held(held)
         self.feedthrough = _feedthrough(self.model, self._rows, self._cols)
 
@@ -142,15 +149,13 @@ class ModalRotorUnit(_ModalUnit):
 
     def _pack(self, u) -> np.ndarray:
         vector = np.zeros(self.model.m)
-        for port, cols in self._cols.items():
-            vector[cols] = np.asarray(u[port], dtype=float)
+        vector[self._scatter] = np.concatenate([u[port] for port in self._cols], axis=None)
         return vector
 
-    def _signals(self, u, ahead: float) -> np.ndarray:
-        """The monomials' matrix at the held signals, the azimuth turned by `ahead` seconds."""
+    def _signals(self, u, ahead: float) -> tuple[float, float, float]:
+        """The held signals (psi, pitch, Omega), the azimuth turned by `ahead` seconds."""
         omega = float(u["rotor_speed"][0])
-        psi = float(u["rotor_angle"][0]) + omega * ahead
-        return self.model.matrix(psi, float(u["pitch"][0]), omega)
+        return float(u["rotor_angle"][0]) + omega * ahead, float(u["pitch"][0]), omega
 
     # -- Subsystem -------------------------------------------------------------------------------
     def spec(self) -> dict:
@@ -159,13 +164,14 @@ class ModalRotorUnit(_ModalUnit):
                 "parameters": dict(self.params)}
 
     def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
-        return {port: y[rows].copy() for port, rows in self._rows.items()}
+        taken = y[self._gather]
+        return {port: taken[where] for port, where in self._slices}
 
     def outputs(self, ahead: float | None = None):
         """Outputs at the step's end (the azimuth turned by h; `ahead` seconds if given)."""
         u = self.held
-        K = self._signals(u, self.model.h if ahead is None else ahead)
-        return self._unpack(self.model.output(K, self._pack(u)))
+        signals = self._signals(u, self.model.h if ahead is None else ahead)
+        return self._unpack(self.model.output_at(*signals, self._pack(u)))
 
     def do_step(self, t_ns, h_ns, u):
         """Step with the inputs extrapolated linearly from the last two samples (module
@@ -174,12 +180,12 @@ class ModalRotorUnit(_ModalUnit):
         previous = self._pack(self.held)
         self._hold(u)
         now = self._pack(self.held)
-        self.model.step(self._signals(self.held, 0.5 * h_ns * NS), now, now - previous)
+        self.model.step_at(*self._signals(self.held, 0.5 * h_ns * NS), now, now - previous)
 
     def trim(self, u) -> None:
         """The blades' equilibrium under these inputs with the signals frozen at their values."""
         self._hold(u)
-        self.model.equilibrium(self._signals(self.held, 0.0), self._pack(self.held))
+        self.model.equilibrium(self.model.matrix(*self._signals(self.held, 0.0)), self._pack(self.held))
 
 
 class ModalTowerUnit(_ModalUnit):
@@ -216,7 +222,10 @@ class ModalTowerUnit(_ModalUnit):
                       "TTDspFA": [out.index("TTDspFA")], "TTDspSS": [out.index("TTDspSS")],
                       "TwrBsMyt": [out.index("TwrBsMyt")], "TwrBsMxt": [out.index("TwrBsMxt")]}
         self._cols = [names.index(f"Q_{j}") for j in self.tower_modes]
-        self._q = [self.model.states.index(f"q_K_{j}") for j in self.tower_modes]
+        self._q = np.array([self.model.states.index(f"q_K_{j}") for j in self.tower_modes], dtype=np.intp)
+        self._gather = np.array([r for rows in self._rows.values() for r in rows], dtype=np.intp)
+        bounds = np.cumsum([0] + [len(rows) for rows in self._rows.values()])
+        self._slices = [(port, slice(a, b)) for port, a, b in zip(self._rows, bounds[:-1], bounds[1:])]
         self._start_held(held)
         self.K = self.model.matrix(0.0, 0.0, 0.0)  # no signals: one matrix
         ft = _feedthrough(self.model, self._rows, {"tower_force": self._cols})
@@ -234,11 +243,11 @@ class ModalTowerUnit(_ModalUnit):
         return vector
 
     def outputs(self):
-        y = self.model.output(self.K, self._pack(self.held))
-        out = {port: y[rows].copy() for port, rows in self._rows.items()}
+        taken = self.model.output(self.K, self._pack(self.held))[self._gather]
+        out = {port: taken[where] for port, where in self._slices}
         out["TwrBsMyt"] = out["TwrBsMyt"] + self.held["base_moment_y"]
         out["TwrBsMxt"] = out["TwrBsMxt"] + self.held["base_moment_x"]
-        out["tower_displacement"] = self.model.x[self._q].copy()
+        out["tower_displacement"] = self.model.x[self._q]
         out["tower_force"] = self.held["tower_force"].copy()
         return out
 

@@ -1,11 +1,12 @@
-"""Fill the compiled aero kernel's on-disk cache (`windtwin.aero.compiled`, numba) before any run.
+"""Fill the compiled kernels' on-disk cache (`windtwin.compiled`, numba) before any run.
 
 numba compiles a function for the argument types it is first called with, and only the real
 units pass the real types (array layouts, scalars, tables), so the cache is filled by stepping
 the offline twin a few steps in each configuration whose aero path is compiled: the default
 (Oye's dynamic inflow, the station wind per blade: `jitted.aero_step`, `jitted.station_wind`),
 the quasi-steady BEM (`jitted.warm_solve`) and the paper's uniform wind; the first step of each
-runs the cold search (`jitted.residual_2d`). It fills the plan cache for those configurations
+runs the cold search (`jitted.residual_2d`). The default's modal rotor and tower compile
+`windtwin.linear.jitted` on the way. It fills the plan cache for those configurations
 too. The Makefile's install step runs it (`python -m windtwin.cosim.warm_kernel`): about 25 s of
 CPU on an empty cache, under 2 s on a filled one.
 """

@@ -10,8 +10,9 @@ Omega. Its moduli are products of cos and sin of psi_b and theta_b and powers of
 
 exactly (expand_trig turns psi_b into psi). `modulated_form(equations, ...)` finds the
 monomials and their matrices K_m from the symbolic equations (sympy, at plan time);
-`ModulatedLinear` evaluates and integrates them with numpy only (a node process imports no
-sympy), with the signals held over a step. Integration: classical Runge-Kutta of order 4 in
+`ModulatedLinear` evaluates and integrates them with numpy, or with the same loops compiled
+(`windtwin.linear.jitted`, under `WINDTWIN_KERNEL=numba`, the default where numba is installed:
+windtwin.compiled), with the signals held over a step; a node process imports no sympy. Integration: classical Runge-Kutta of order 4 in
 `substeps` equal parts of the step, deterministic; the plan picks the substeps so that the
 fastest mode's omega h stays below MAX_OMEGA_H (the RK4 amplification error per step there is
 below 1e-4 of the mode's amplitude).
@@ -23,6 +24,7 @@ import math
 
 import numpy as np
 
+from windtwin import compiled
 from windtwin.errors import InputError
 
 BASE_SIGNALS = ("psi", "pitch", "Omega")
@@ -98,6 +100,17 @@ class ModulatedLinear:
         self._shape = (rows, cols)
         self._used = np.flatnonzero(np.any(flat != 0.0, axis=0))
         self._reached = np.ascontiguousarray(flat[:, self._used])
+        self._jit = compiled.load("windtwin.linear.jitted") if compiled.kernel_choice() == "numba" else None
+        nonzero = flat != 0.0                           # the compressed table of linear.jitted.matrix
+        start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int64)
+        entry = np.nonzero(nonzero)[1].astype(np.int64)
+        self._table = (self.exponents, start, entry, flat[nonzero], rows, cols)
+
+    def on_numpy(self) -> "ModulatedLinear":
+        """This model on the numpy path whatever the kernel (a plan's trim uses it, so that the
+        plan's bytes do not depend on the kernel)."""
+        self._jit = None
+        return self
 
     def spec(self) -> dict:
         return {"states": self.states, "inputs": self.inputs, "outputs": self.outputs,
@@ -106,6 +119,8 @@ class ModulatedLinear:
 
     def matrix(self, psi: float, pitch: float, omega: float) -> np.ndarray:
         """[[A B f]; [C D g]] at the signals."""
+        if self._jit is not None:
+            return self._jit.matrix(*self._table, psi, pitch, omega)
         features = np.array([math.cos(psi), math.sin(psi), math.cos(pitch), math.sin(pitch), omega])
         weights = np.prod(features ** self.exponents, axis=1)
         K = np.zeros(self._shape)
@@ -120,6 +135,10 @@ class ModulatedLinear:
         """Advance x over one step with the signals (K) held and the inputs u held (RK4), or,
         with du, the inputs moving linearly from u to u + du over the step. The inputs' part
         of the rates, B u + f, moves linearly too, so it is formed once per substep."""
+        if self._jit is not None:
+            self.x = self._jit.step(K, self.x, u, np.zeros(self.m) if du is None else du, self.n, self.m,
+                                    self.h, self.substeps)
+            return
         n, dt = self.n, self.h / self.substeps
         A = K[:n, :n]
         B = K[:n, n:n + self.m]
@@ -139,7 +158,22 @@ class ModulatedLinear:
     def output(self, K: np.ndarray, u: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
         n = self.n
         x = self.x if x is None else x
+        if self._jit is not None:
+            return self._jit.output(K, x, u, n, self.m)
         return K[n:, :n] @ x + K[n:, n:n + self.m] @ u + K[n:, -1]
+
+    def step_at(self, psi: float, pitch: float, omega: float, u: np.ndarray, du: np.ndarray | None = None) -> None:
+        """`step` with the matrix at the signals (one compiled call under numba)."""
+        if self._jit is None:
+            return self.step(self.matrix(psi, pitch, omega), u, du)
+        self.x = self._jit.step_at(*self._table, psi, pitch, omega, self.x, u,
+                                   np.zeros(self.m) if du is None else du, self.n, self.m, self.h, self.substeps)
+
+    def output_at(self, psi: float, pitch: float, omega: float, u: np.ndarray) -> np.ndarray:
+        """`output` with the matrix at the signals (one compiled call under numba)."""
+        if self._jit is None:
+            return self.output(self.matrix(psi, pitch, omega), u)
+        return self._jit.output_at(*self._table, psi, pitch, omega, self.x, u, self.n, self.m)
 
     def equilibrium(self, K: np.ndarray, u: np.ndarray) -> np.ndarray:
         """x with x' = 0 at these signals and inputs (least squares where A is singular)."""

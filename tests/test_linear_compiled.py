@@ -1,0 +1,117 @@
+"""The compiled modulated linear models (`windtwin.linear.jitted`) against the numpy reference
+path of `ModulatedLinear`: the matrix at the signals, one RK4 step with inputs held and moving,
+the outputs, on the NREL 5-MW modal rotor and tower; and the plan, which trims on numpy so that
+its bytes do not depend on the kernel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from windtwin import compiled
+from windtwin.cosim.config import load_config
+from windtwin.cosim.plan import cached_plan
+from windtwin.linear.modulated import ModulatedLinear
+
+pytestmark = pytest.mark.skipif(compiled.load_numba() is None, reason="numba not installed")
+
+
+@pytest.fixture(scope="module")
+def specs():
+    plan = cached_plan(load_config({"structure": {"model": "modal"}, "duration_s": 1.0}))
+    return plan.specs["rotor"]["model"], plan.specs["tower"]["model"]
+
+
+def _pair(spec, monkeypatch):
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")
+    reference = ModulatedLinear(**spec)
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numba")
+    fast = ModulatedLinear(**spec)
+    assert reference._jit is None and fast._jit is not None
+    return reference, fast
+
+
+def _close(a, b, rtol=1e-12):
+    """Equal to round-off relative to the largest entry (BLAS sums in another order)."""
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape
+    assert np.max(np.abs(a - b)) <= rtol * max(np.max(np.abs(a)), 1e-300)
+
+
+SIGNALS = [(0.0, 0.0, 0.0), (0.3, 0.05, 1.2), (2.5, 0.3, 1.27), (-4.0, -0.02, 0.8), (7.1, 0.4, 3.0)]
+
+
+@pytest.mark.parametrize("psi, pitch, omega", SIGNALS)
+def test_the_rotor_matrix_matches_numpy(specs, monkeypatch, psi, pitch, omega):
+    reference, fast = _pair(specs[0], monkeypatch)
+    K = fast.matrix(psi, pitch, omega)
+    _close(reference.matrix(psi, pitch, omega), K)
+    assert K.shape == (reference.n + len(reference.outputs), reference.n + reference.m + 1)
+    # every entry no monomial reaches is an exact zero, as the dense sum leaves it
+    assert np.all(K.flat[np.setdiff1d(np.arange(K.size), reference._used)] == 0.0)
+
+
+@pytest.mark.parametrize("psi, pitch, omega", SIGNALS[1:])
+def test_a_rotor_step_and_its_outputs_match_numpy(specs, monkeypatch, psi, pitch, omega):
+    reference, fast = _pair(specs[0], monkeypatch)
+    rng = np.random.default_rng(7)
+    x0 = rng.normal(size=reference.n) * 0.1
+    u = rng.normal(size=reference.m) * 1e4
+    du = rng.normal(size=reference.m) * 1e2
+    for moving in (None, du):
+        reference.x, fast.x = x0.copy(), x0.copy()
+        reference.step_at(psi, pitch, omega, u, moving)
+        fast.step_at(psi, pitch, omega, u, moving)
+        _close(reference.x, fast.x)
+        assert not np.array_equal(fast.x, x0)
+        _close(reference.output_at(psi, pitch, omega, u), fast.output_at(psi, pitch, omega, u))
+        K = reference.matrix(psi, pitch, omega)
+        fast.x = x0.copy()
+        fast.step(K, u, moving)                   # the compiled step on a given matrix
+        _close(reference.x, fast.x)
+
+
+def test_several_substeps_match_numpy(specs, monkeypatch):
+    spec = dict(specs[0], substeps=3)
+    reference, fast = _pair(spec, monkeypatch)
+    u = np.linspace(-1e4, 2e4, reference.m)
+    for model in (reference, fast):
+        model.x = np.full(model.n, 0.01)
+        for _ in range(50):
+            model.step_at(1.1, 0.1, 1.2, u, 0.01 * u)
+    _close(reference.x, fast.x)
+
+
+def test_the_tower_matches_numpy(specs, monkeypatch):
+    reference, fast = _pair(specs[1], monkeypatch)
+    K = reference.matrix(0.0, 0.0, 0.0)
+    assert np.array_equal(K, fast.matrix(0.0, 0.0, 0.0))     # one monomial of weight 1: exact
+    u = np.array([3e5, -2e4, 1e4])
+    for model in (reference, fast):
+        for _ in range(200):
+            model.step(K, u)
+    _close(reference.x, fast.x)
+    _close(reference.output(K, u), fast.output(K, u))
+
+
+def test_on_numpy_pins_the_reference_path(specs, monkeypatch):
+    _, fast = _pair(specs[0], monkeypatch)
+    assert fast.on_numpy() is fast and fast._jit is None
+
+
+def test_a_modal_plan_does_not_depend_on_the_kernel(monkeypatch):
+    """The trim runs on numpy whatever the kernel (modal_plan), so the specs a plan holds, and
+    with them its cache entry and digest, are the same bits under either kernel."""
+    from windtwin.cosim.modal_plan import modal_specs
+    from windtwin.cosim.plan import build_plant, trim_plant
+
+    config = load_config({"structure": {"model": "modal"}, "duration_s": 1.0})
+    plant = build_plant(config)
+    op = trim_plant(plant, 11.0)
+    states = {}
+    for kernel in ("numba", "numpy"):
+        monkeypatch.setenv("WINDTWIN_KERNEL", kernel)
+        specs = modal_specs(plant, 0.01, op)
+        states[kernel] = [specs[node]["model"]["x0"] for node in ("rotor", "tower")]
+    for a, b in zip(states["numba"], states["numpy"]):
+        assert np.array_equal(a, b) and np.any(a != 0.0)
