@@ -38,6 +38,14 @@ def test_record_is_periodic_and_interpolated():
     assert abs(np.mean(wind.fluctuation)) < 1e-12
 
 
+def test_one_time_gives_the_bits_of_the_array_path():
+    """`speed(t)` (Python floats, the wind unit's call) is `speeds` to the last bit, on the
+    samples, between them, across the wrap and before zero."""
+    wind = ntm(seed=3, duration=60.0, dt=0.05)
+    t = np.concatenate([np.arange(0.0, 130.0, 0.01), [-0.01, -59.999, 59.99, 60.0, 60.025, 1e6 + 0.013]])
+    assert [wind.speed(x) for x in t] == list(wind.speeds(t))
+
+
 def test_std_matches_spectrum_integral_and_target_over_an_hour():
     wind = ntm(seed=3, duration=3600.0)
     sigma = IECSite.from_class("I", "B", hub_height=HUB, rotor_diameter=DIAMETER).sigma_ntm(10.0)

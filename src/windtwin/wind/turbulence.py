@@ -24,6 +24,8 @@ for by a run (one record covers the run) repeats it, so memory stays bounded how
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from windtwin.bounds import bound
@@ -109,6 +111,17 @@ class KaimalTurbulence(WindInput):
         weight = position - np.floor(position)
         following = (index + 1) % self.n_samples
         u = (1.0 - weight) * self.fluctuation[index] + weight * self.fluctuation[following]
+        return self.mean_speed + u
+
+    def speed(self, t: float) -> float:
+        """`speeds` at one time in Python floats (the wind unit asks once a step): the same
+        operations, so the same bits, without numpy's cost per call on one number."""
+        position = (float(t) % self.period) / self.dt
+        start = math.floor(position)
+        index = start % self.n_samples
+        weight = position - start
+        fluctuation = self.fluctuation
+        u = (1.0 - weight) * float(fluctuation[index]) + weight * float(fluctuation[(index + 1) % self.n_samples])
         return self.mean_speed + u
 
     def profile_speeds(self, t: np.ndarray) -> np.ndarray:
