@@ -181,6 +181,20 @@ def test_checked_inputs_pass_their_own_units_check_only(twin):
         twin.units["controller"].check_inputs(0, other)
 
 
+def test_a_node_checks_what_it_received_once_and_in_full(twin):
+    """A ROS node's stepper checks the decoded inputs in full (a message from outside), then
+    hands them to the unit marked checked, so that do_step does not check them again."""
+    twin_io = pytest.importorskip("windtwin_ros.twin_io")
+    stepper = twin_io.TwinStepper(twin, "controller")
+    payloads = _payloads(twin)
+    u = stepper.inputs(1, payloads)
+    assert isinstance(u, CheckedInputs) and u.checked_for is twin.units["controller"]
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    outputs["drivetrain"]["generator_speed"] = np.array([np.inf])
+    with pytest.raises(SimulationError, match="generator_speed"):
+        stepper.inputs(1, _payloads(twin, outputs))
+
+
 @pytest.fixture(scope="module")
 def chain_twin():
     """The paper's chain: its tower takes the sum of the three blade root forces."""

@@ -70,9 +70,11 @@ class CheckedInputs(dict):
     """Inputs already checked for the unit `checked_for`: every input port present, each a
     float64 array of its port's size, all finite. Its `check_inputs` passes them at once.
 
-    Only the topic codec makes them (`TopicCodec.inputs(..., checked=True)`), for the offline
-    master, which has checked every output finite before it decodes the next inputs from
-    them; inputs from anywhere else (a ROS message, a caller's dict) are checked in full.
+    Two places make them: the topic codec (`TopicCodec.inputs(..., checked=True)`), for the
+    offline master, which has checked every output finite before it decodes the next inputs
+    from them, and a ROS node's stepper (`windtwin_ros.twin_io`), right after the unit's own
+    full check of what the node received; inputs from anywhere else (a caller's dict) are
+    checked in full.
     """
 
     __slots__ = ("checked_for",)

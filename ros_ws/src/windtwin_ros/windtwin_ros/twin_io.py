@@ -19,6 +19,7 @@ import numpy as np
 
 from windtwin.cosim.bonds import BondAudit
 from windtwin.cosim.runtime import ControlledUnit
+from windtwin.cosim.subsystem import CheckedInputs
 
 
 class TwinStepper:
@@ -57,10 +58,13 @@ class TwinStepper:
         return self._encode(0)
 
     def inputs(self, k: int, payloads: Mapping[str, bytes]) -> dict[str, np.ndarray]:
-        """Decoded and checked inputs of stamp t_k (raises SimulationError naming the port)."""
+        """Decoded and checked inputs of stamp t_k (raises SimulationError naming the port),
+        marked checked for the unit, so that its do_step does not check them a second time."""
         u = self.codec.inputs(self.node, payloads)
         self.unit.check_inputs(k * self.step_ns, u)
-        return u
+        checked = CheckedInputs(self.unit.unit)
+        checked.update(u)
+        return checked
 
     def audit(self, u: Mapping[str, np.ndarray]) -> None:
         """Feed the bond audits the values of one stamp (own outputs, inputs received)."""
