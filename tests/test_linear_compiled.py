@@ -1,6 +1,7 @@
 """The compiled modulated linear models (`windtwin.linear.jitted`) against the numpy reference
 path of `ModulatedLinear`: the matrix at the signals, one RK4 step with inputs held and moving,
-the outputs, on the NREL 5-MW modal rotor and tower; and the plan, which trims on numpy so that
+the outputs, on the NREL 5-MW modal rotor; the tower's closed-form RK4 against RK4's stages;
+and the plan, which trims on numpy so that
 its bytes do not depend on the kernel."""
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import pytest
 from windtwin import compiled
 from windtwin.cosim.config import load_config
 from windtwin.cosim.plan import cached_plan
+from windtwin.errors import InputError
 from windtwin.linear.modulated import ModulatedLinear
 
 pytestmark = pytest.mark.skipif(compiled.load_numba() is None, reason="numba not installed")
@@ -82,16 +84,30 @@ def test_several_substeps_match_numpy(specs, monkeypatch):
     _close(reference.x, fast.x)
 
 
-def test_the_tower_matches_numpy(specs, monkeypatch):
-    reference, fast = _pair(specs[1], monkeypatch)
-    K = reference.matrix(0.0, 0.0, 0.0)
-    assert np.array_equal(K, fast.matrix(0.0, 0.0, 0.0))     # one monomial of weight 1: exact
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_the_tower_steps_rk4_in_closed_form(specs, monkeypatch, substeps):
+    """The tower has no signals: it steps x <- P x + R c (`step_unmodulated`), RK4's own update
+    for a constant matrix, on numpy under either kernel (its node never imports numba)."""
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numba")
+    spec = dict(specs[1], substeps=substeps)
+    closed, stages = ModulatedLinear(**spec), ModulatedLinear(**spec)
+    assert not closed.modulated and closed._jit is None
+    K = stages.matrix(0.0, 0.0, 0.0)
     u = np.array([3e5, -2e4, 1e4])
-    for model in (reference, fast):
-        for _ in range(200):
-            model.step(K, u)
-    _close(reference.x, fast.x)
-    _close(reference.output(K, u), fast.output(K, u))
+    for k in range(300):
+        v = u * (1.0 + 0.1 * np.sin(0.05 * k))
+        closed.step_unmodulated(v)
+        stages.step(K, v)
+        _close(stages.output(K, v), closed.output_unmodulated(v))
+    _close(stages.x, closed.x)
+    assert np.max(np.abs(closed.x)) > 1e-3
+
+
+def test_only_a_model_without_signals_steps_in_closed_form(specs):
+    rotor = ModulatedLinear(**specs[0])
+    assert rotor.modulated
+    with pytest.raises(InputError, match="step_unmodulated"):
+        rotor.step_unmodulated(np.zeros(rotor.m))
 
 
 def test_on_numpy_pins_the_reference_path(specs, monkeypatch):

@@ -1,8 +1,8 @@
 """Which kernel runs, numpy or numba, and the loader of the compiled modules.
 
 Two parts of a step are compiled under `WINDTWIN_KERNEL=numba`: the aero step
-(`windtwin.aero.jitted`, chosen in `windtwin.aero.compiled`) and the modulated linear models of
-the modal rotor and tower (`windtwin.linear.jitted`, chosen in `windtwin.linear.modulated`).
+(`windtwin.aero.jitted`, chosen in `windtwin.aero.compiled`) and the modulated linear model of
+the modal rotor (`windtwin.linear.jitted`, chosen in `windtwin.linear.modulated`).
 numpy is the reference and the fallback; numba is the default wherever it is installed
 (`requirements.lock` installs it; extra `fast`, numba==0.68.1). The choice is part of the plan
 digest (`cosim.plan.Plan.digest`), so nodes with different kernels refuse to start together
@@ -31,7 +31,7 @@ _numba = None       # None: not asked yet; False: not installed; else the numba 
 def kernel_choice() -> str:
     """The kernel WINDTWIN_KERNEL names ("numpy" or "numba"); unset: numba where it is
     installed, else numpy. Unset, it does not import numba (0.5 s of CPU): the plan digest asks
-    in every node process, and only the aero and structure nodes run compiled code."""
+    in every node process, and only the aero and rotor nodes run compiled code."""
     value = os.environ.get("WINDTWIN_KERNEL", "").strip().lower()
     if not value:
         return "numba" if _numba or (_numba is None and importlib.util.find_spec("numba")) else "numpy"

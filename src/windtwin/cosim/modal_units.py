@@ -15,8 +15,9 @@ lets it be cut (docs/structure.md):
 - tower: the tower's Ritz modes (fore-aft 1 and 2, side-to-side 1) carrying the rigid
   rotor-nacelle, driven by the rotor's generalized forces, publishing their velocities.
 
-Both integrate `windtwin.linear.modulated.ModulatedLinear` (numpy, or its compiled loops under
-the numba kernel: windtwin.compiled). The rotor turns its
+Both integrate `windtwin.linear.modulated.ModulatedLinear`: the rotor with numpy or its compiled
+loops under the numba kernel (windtwin.compiled), the tower, which has no signals, in RK4's
+closed form on numpy (`step_unmodulated`). The rotor turns its
 azimuth with the held rotor speed: it steps with the signals at mid-step (psi + Omega h / 2)
 and publishes its outputs at the step's end (psi + Omega h), so its periodic loads keep their
 phase. Its linear inputs (element forces, tower velocities, rotor speed) are not held over the
@@ -243,7 +244,7 @@ class ModalTowerUnit(_ModalUnit):
         return vector
 
     def outputs(self):
-        taken = self.model.output(self.K, self._pack(self.held))[self._gather]
+        taken = self.model.output_unmodulated(self._pack(self.held))[self._gather]
         out = {port: taken[where] for port, where in self._slices}
         out["TwrBsMyt"] = out["TwrBsMyt"] + self.held["base_moment_y"]
         out["TwrBsMxt"] = out["TwrBsMxt"] + self.held["base_moment_x"]
@@ -254,7 +255,7 @@ class ModalTowerUnit(_ModalUnit):
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
         self._hold(u)
-        self.model.step(self.K, self._pack(self.held))
+        self.model.step_unmodulated(self._pack(self.held))
 
     def trim(self, u) -> None:
         self._hold(u)

@@ -5,7 +5,7 @@ units pass the real types (array layouts, scalars, tables), so the cache is fill
 the offline twin a few steps in each configuration whose aero path is compiled: the default
 (Oye's dynamic inflow, the station wind per blade: `jitted.aero_step`, `jitted.station_wind`),
 the quasi-steady BEM (`jitted.warm_solve`) and the paper's uniform wind; the first step of each
-runs the cold search (`jitted.residual_2d`). The default's modal rotor and tower compile
+runs the cold search (`jitted.residual_2d`). The default's modal rotor compiles
 `windtwin.linear.jitted` on the way. It fills the plan cache for those configurations
 too. The Makefile's install step runs it (`python -m windtwin.cosim.warm_kernel`): about 25 s of
 CPU on an empty cache, under 2 s on a filled one.

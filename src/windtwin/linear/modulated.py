@@ -100,7 +100,12 @@ class ModulatedLinear:
         self._shape = (rows, cols)
         self._used = np.flatnonzero(np.any(flat != 0.0, axis=0))
         self._reached = np.ascontiguousarray(flat[:, self._used])
-        self._jit = compiled.load("windtwin.linear.jitted") if compiled.kernel_choice() == "numba" else None
+        # a model with no signals (the tower) steps in closed form on numpy (step_unmodulated):
+        # no compiled code, so its node never imports numba
+        self.modulated = bool(np.any(self.exponents))
+        numba = self.modulated and compiled.kernel_choice() == "numba"
+        self._jit = compiled.load("windtwin.linear.jitted") if numba else None
+        self._propagators = None
         nonzero = flat != 0.0                           # the compressed table of linear.jitted.matrix
         start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int64)
         entry = np.nonzero(nonzero)[1].astype(np.int64)
@@ -161,6 +166,44 @@ class ModulatedLinear:
         if self._jit is not None:
             return self._jit.output(K, x, u, n, self.m)
         return K[n:, :n] @ x + K[n:, n:n + self.m] @ u + K[n:, -1]
+
+    def step_unmodulated(self, u: np.ndarray) -> None:
+        """`step` of a model without signals (one matrix K) with the inputs held, in closed
+        form: for x' = A x + c with c = B u + f constant, RK4's four stages give
+        x <- P x + R c, P = I + M + M^2/2 + M^3/6 + M^4/24, R = dt (I + M/2 + M^2/6 + M^3/24),
+        M = A dt (the same update as `step`, to round-off); over s substeps
+        x <- P^s x + (I + P + ... + P^(s-1)) R c. Two matrix-vector products a step."""
+        if self._propagators is None:
+            self._propagators = self._unmodulated_propagators()
+        P, R, B, f = self._propagators[:4]
+        self.x = P @ self.x + R @ (B @ u + f)
+
+    def output_unmodulated(self, u: np.ndarray) -> np.ndarray:
+        """`output` of a model without signals: y = C x + D u + g."""
+        if self._propagators is None:
+            self._propagators = self._unmodulated_propagators()
+        C, D, g = self._propagators[4:]
+        return C @ self.x + D @ u + g
+
+    def _unmodulated_propagators(self):
+        """P^s, the sum of P^j R, and the contiguous B, f, C, D, g (`step_unmodulated`)."""
+        n, dt = self.n, self.h / self.substeps
+        K = self.matrix(0.0, 0.0, 0.0)
+        M = K[:n, :n] * dt
+        eye = np.eye(n)
+        M2 = M @ M
+        M3 = M2 @ M
+        P1 = eye + M + M2 / 2.0 + M3 / 6.0 + M3 @ M / 24.0
+        R1 = dt * (eye + M / 2.0 + M2 / 6.0 + M3 / 24.0)
+        P, S = eye, np.zeros((n, n))
+        for _ in range(self.substeps):
+            S = S + P
+            P = P @ P1
+        if self.modulated:
+            raise InputError("step_unmodulated", self.exponents.tolist(), "a model without signals")
+        contiguous = np.ascontiguousarray
+        return (contiguous(P), contiguous(S @ R1), contiguous(K[:n, n:n + self.m]), K[:n, -1].copy(),
+                contiguous(K[n:, :n]), contiguous(K[n:, n:n + self.m]), K[n:, -1].copy())
 
     def step_at(self, psi: float, pitch: float, omega: float, u: np.ndarray, du: np.ndarray | None = None) -> None:
         """`step` with the matrix at the signals (one compiled call under numba)."""
