@@ -12,10 +12,10 @@ exactly (expand_trig turns psi_b into psi). `modulated_form(equations, ...)` fin
 monomials and their matrices K_m from the symbolic equations (sympy, at plan time);
 `ModulatedLinear` evaluates and integrates them with numpy, or with the same loops compiled
 (`windtwin.linear.jitted`, under `WINDTWIN_KERNEL=numba`, the default where numba is installed:
-windtwin.compiled), with the signals held over a step; a node process imports no sympy. Integration: classical Runge-Kutta of order 4 in
-`substeps` equal parts of the step, deterministic; the plan picks the substeps so that the
-fastest mode's omega h stays below MAX_OMEGA_H (the RK4 amplification error per step there is
-below 1e-4 of the mode's amplitude).
+windtwin.compiled), with the signals held over a step; a node process imports no sympy.
+Integration: classical Runge-Kutta of order 4 in `substeps` equal parts of the step,
+deterministic; the plan picks the substeps so that the fastest mode's omega h stays below
+MAX_OMEGA_H (the RK4 amplification error per step there is below 1e-4 of the mode's amplitude).
 """
 
 from __future__ import annotations
@@ -187,6 +187,8 @@ class ModulatedLinear:
 
     def _unmodulated_propagators(self):
         """P^s, the sum of P^j R, and the contiguous B, f, C, D, g (`step_unmodulated`)."""
+        if self.modulated:
+            raise InputError("step_unmodulated", self.exponents.tolist(), "a model without signals")
         n, dt = self.n, self.h / self.substeps
         K = self.matrix(0.0, 0.0, 0.0)
         M = K[:n, :n] * dt
@@ -199,8 +201,6 @@ class ModulatedLinear:
         for _ in range(self.substeps):
             S = S + P
             P = P @ P1
-        if self.modulated:
-            raise InputError("step_unmodulated", self.exponents.tolist(), "a model without signals")
         contiguous = np.ascontiguousarray
         return (contiguous(P), contiguous(S @ R1), contiguous(K[:n, n:n + self.m]), K[:n, -1].copy(),
                 contiguous(K[n:, :n]), contiguous(K[n:, n:n + self.m]), K[n:, -1].copy())
