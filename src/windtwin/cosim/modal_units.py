@@ -75,6 +75,18 @@ class _ModalUnit(Subsystem):
         """Hold the inputs u (port -> array) over the coming step."""
         self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
 
+    def _gather_rows(self) -> None:
+        """From `self._rows` (port -> output rows of the model): the rows in port order, taken
+        from y at once, and each port's slice of them (`_unpack`)."""
+        self._gather = np.array([r for rows in self._rows.values() for r in rows], dtype=np.intp)
+        bounds = np.cumsum([0] + [len(rows) for rows in self._rows.values()])
+        self._slices = [(port, slice(a, b)) for port, a, b in zip(self._rows, bounds[:-1], bounds[1:])]
+
+    def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
+        """The model's outputs y as port -> array: views of one new array."""
+        taken = y[self._gather]
+        return {port: taken[where] for port, where in self._slices}
+
 
 class ModalRotorUnit(_ModalUnit):
     """The rotor of modal blades (module docstring).
@@ -116,11 +128,8 @@ class ModalRotorUnit(_ModalUnit):
         )
         self._rows = self._output_rows()
         self._cols = self._input_cols()
-        # outputs: y taken in port order at once, each port a slice of it; inputs: the linear
-        # ports concatenated in port order, then placed at their columns
-        self._gather = np.array([r for rows in self._rows.values() for r in rows], dtype=np.intp)
-        bounds = np.cumsum([0] + [len(rows) for rows in self._rows.values()])
-        self._slices = [(port, slice(a, b)) for port, a, b in zip(self._rows, bounds[:-1], bounds[1:])]
+        self._gather_rows()
+        # inputs: the linear ports concatenated in port order, then placed at their columns
         self._scatter = np.array([c for cols in self._cols.values() for c in cols], dtype=np.intp)
         self._start_held(held)
         self.feedthrough = _feedthrough(self.model, self._rows, self._cols)
@@ -163,10 +172,6 @@ class ModalRotorUnit(_ModalUnit):
         return {"model": self.model.spec(), "n_blades": self.n_blades, "n_elements": self.n_elements,
                 "tower_modes": list(self.tower_modes), "held": {k: v.copy() for k, v in self.held.items()},
                 "parameters": dict(self.params)}
-
-    def _unpack(self, y: np.ndarray) -> dict[str, np.ndarray]:
-        taken = y[self._gather]
-        return {port: taken[where] for port, where in self._slices}
 
     def outputs(self, ahead: float | None = None):
         """Outputs at the step's end (the azimuth turned by h; `ahead` seconds if given)."""
@@ -224,9 +229,7 @@ class ModalTowerUnit(_ModalUnit):
                       "TwrBsMyt": [out.index("TwrBsMyt")], "TwrBsMxt": [out.index("TwrBsMxt")]}
         self._cols = [names.index(f"Q_{j}") for j in self.tower_modes]
         self._q = np.array([self.model.states.index(f"q_K_{j}") for j in self.tower_modes], dtype=np.intp)
-        self._gather = np.array([r for rows in self._rows.values() for r in rows], dtype=np.intp)
-        bounds = np.cumsum([0] + [len(rows) for rows in self._rows.values()])
-        self._slices = [(port, slice(a, b)) for port, a, b in zip(self._rows, bounds[:-1], bounds[1:])]
+        self._gather_rows()
         self._start_held(held)
         self.K = self.model.matrix(0.0, 0.0, 0.0)  # no signals: one matrix
         ft = _feedthrough(self.model, self._rows, {"tower_force": self._cols})
@@ -244,8 +247,7 @@ class ModalTowerUnit(_ModalUnit):
         return vector
 
     def outputs(self):
-        taken = self.model.output_unmodulated(self._pack(self.held))[self._gather]
-        out = {port: taken[where] for port, where in self._slices}
+        out = self._unpack(self.model.output_unmodulated(self._pack(self.held)))
         out["TwrBsMyt"] = out["TwrBsMyt"] + self.held["base_moment_y"]
         out["TwrBsMxt"] = out["TwrBsMxt"] + self.held["base_moment_x"]
         out["tower_displacement"] = self.model.x[self._q]

@@ -98,7 +98,8 @@ class ModulatedLinear:
         n_mono, rows, cols = self.blocks.shape
         flat = self.blocks.reshape(n_mono, rows * cols)
         self._shape = (rows, cols)
-        self._used = np.flatnonzero(np.any(flat != 0.0, axis=0))
+        nonzero = flat != 0.0
+        self._used = np.flatnonzero(np.any(nonzero, axis=0))
         self._reached = np.ascontiguousarray(flat[:, self._used])
         # a model with no signals (the tower) steps in closed form on numpy (step_unmodulated):
         # no compiled code, so its node never imports numba
@@ -106,10 +107,10 @@ class ModulatedLinear:
         numba = self.modulated and compiled.kernel_choice() == "numba"
         self._jit = compiled.load("windtwin.linear.jitted") if numba else None
         self._propagators = None
-        nonzero = flat != 0.0                           # the compressed table of linear.jitted.matrix
-        start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int64)
-        entry = np.nonzero(nonzero)[1].astype(np.int64)
-        self._table = (self.exponents, start, entry, flat[nonzero], rows, cols)
+        if self._jit is not None:                       # the compressed table of linear.jitted.matrix
+            start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int64)
+            entry = np.nonzero(nonzero)[1].astype(np.int64)
+            self._table = (self.exponents, start, entry, flat[nonzero], rows, cols)
 
     def on_numpy(self) -> "ModulatedLinear":
         """This model on the numpy path whatever the kernel (a plan's trim uses it, so that the
