@@ -131,3 +131,22 @@ def test_a_modal_plan_does_not_depend_on_the_kernel(monkeypatch):
         states[kernel] = [specs[node]["model"]["x0"] for node in ("rotor", "tower")]
     for a, b in zip(states["numba"], states["numpy"]):
         assert np.array_equal(a, b) and np.any(a != 0.0)
+
+
+@pytest.mark.parametrize("model", ["modal", "chain"])
+def test_a_twin_from_its_cached_plan_imports_no_sympy(model):
+    """sympy derives the equations when a plan is built; a twin built from the cached plan (a
+    command, a node process) steps without it, since importing it cost 0.38 s of every start."""
+    import os
+    import subprocess
+    import sys
+
+    cfg = {"structure": {"model": model}, "duration_s": 0.05}
+    cached_plan(load_config(cfg))  # the plan in the cache, built here if it was not
+    code = ("import sys; from windtwin.cosim.config import load_config; from windtwin.cosim.plan import cached_plan; "
+            "from windtwin.cosim.master import Master; "
+            f"twin = cached_plan(load_config({cfg!r})).twin(); Master(twin).run(twin.n_steps); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sympy'))")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-2000:]
