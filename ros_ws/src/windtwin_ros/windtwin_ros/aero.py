@@ -1,13 +1,13 @@
 """The `aero` node of the twin (console script `windtwin_aero`): `windtwin_ros.node.LockstepNode` running the aero subsystem."""
 
-import sys
+from typing import NoReturn
 
 from windtwin_ros.node import main as _node_main
 
 
-def main(args=None) -> int:
-    return _node_main(args, default_name="aero")
+def main(args=None) -> NoReturn:
+    _node_main(args, default_name="aero")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -1,13 +1,13 @@
 """The `controller` node of the twin (console script `windtwin_controller`): `windtwin_ros.node.LockstepNode` running the controller subsystem."""
 
-import sys
+from typing import NoReturn
 
 from windtwin_ros.node import main as _node_main
 
 
-def main(args=None) -> int:
-    return _node_main(args, default_name="controller")
+def main(args=None) -> NoReturn:
+    _node_main(args, default_name="controller")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -37,6 +37,7 @@ if __name__ == "__main__":
         signal.signal(_sig, lambda s, _f: STOP_SIGNALS.append(s))
 import time
 from functools import partial
+from typing import NoReturn
 
 import numpy as np
 import rclpy
@@ -675,8 +676,14 @@ def die_with_parent() -> None:
         sys.exit(EXIT_INTERRUPTED)
 
 
-def main(args: list[str] | None = None, default_name: str = "twin_node") -> int:
-    """Entry point of `python -m windtwin_ros.node` and the per-node console scripts."""
+def main(args: list[str] | None = None, default_name: str = "twin_node") -> NoReturn:
+    """Entry point of `python -m windtwin_ros.node` and the per-node console scripts: runs the node
+    and ends the process with its exit status (`end_process`)."""
+    end_process(run_node(args, default_name))
+
+
+def run_node(args: list[str] | None = None, default_name: str = "twin_node") -> int:
+    """Run one node of the twin in this process (its parameters from `args`); returns its exit status."""
     die_with_parent()
     args = sys.argv if args is None else args
     # Our own SIGINT/SIGTERM handlers only note the signal: the spin loop sees it within 0.1 s and
@@ -739,5 +746,23 @@ def exit_after(seconds: float, code: int, alarm_s: int = TEARDOWN_ALARM_S) -> No
     signal.alarm(int(math.ceil(seconds)) + int(alarm_s))
 
 
+def end_process(code: int) -> NoReturn:
+    """End a node process whose run is over and whose rclpy context is shut down: the atexit
+    handlers run (rclpy's among them) and standard output and error are flushed, then the process
+    exits at once. The interpreter's own finalization (module teardown, then the DDS library's
+    static destructors) is skipped: it took 0.2 s of a lone process here and 0.5-0.8 s of each of
+    six node processes ending together, between the last step and the end of `windtwin up`."""
+    import atexit
+    import os
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass  # a closed or broken pipe: nothing more can be said there
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

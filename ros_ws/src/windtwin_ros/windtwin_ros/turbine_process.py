@@ -24,6 +24,7 @@ if __name__ == "__main__":
         signal.signal(_sig, lambda s, _f: STOP_SIGNALS.append(s))
 
 import json  # noqa: E402
+from typing import NoReturn  # noqa: E402
 
 
 def worst(codes: list[int]) -> int:
@@ -31,7 +32,16 @@ def worst(codes: list[int]) -> int:
     return next((c for c in (5, 2, 3, 4, 130) if c in bad), 4 if bad else 0)
 
 
-def main() -> int:
+def main() -> NoReturn:
+    """Entry point of `python -m windtwin_ros.turbine_process`: runs the turbine's nodes and ends
+    the process with their worst exit status (`windtwin_ros.node.end_process`)."""
+    from windtwin_ros.node import end_process
+
+    end_process(run_turbine())
+
+
+def run_turbine() -> int:
+    """The turbine's nodes in this process (settings and plan read from stdin); the worst exit status."""
     from windtwin_ros.node import DESTROY_LIMIT_S, EXIT_INTERRUPTED, die_with_parent, exit_after
 
     die_with_parent()
@@ -84,4 +94,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()
