@@ -5,6 +5,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 WARM := $(VENV)/.numba-warm
+PYC := $(VENV)/.bytecode
+SOURCES := $(shell find src ros_ws/src -name '*.py' -not -path '*/build/*')
 
 .PHONY: run test venv bench clean
 
@@ -23,15 +25,22 @@ $(WARM): $(STAMP) src/windtwin/aero/jitted.py src/windtwin/linear/jitted.py
 	$(BIN)/python -m windtwin.cosim.warm_kernel
 	touch $(WARM)
 
-venv: $(WARM)
+# windtwin's own bytecode written beside its sources: an environment with PYTHONDONTWRITEBYTECODE
+# set (these machines' is) otherwise compiles every module from source in every process, six
+# node processes at each bring-up; compileall writes it regardless and skips what is current
+$(PYC): $(STAMP) $(SOURCES)
+	$(BIN)/python -m compileall -q src ros_ws/src/windtwin_ros/windtwin_ros
+	touch $(PYC)
 
-run: $(WARM)
+venv: $(WARM) $(PYC)
+
+run: $(WARM) $(PYC)
 	$(BIN)/windtwin main
 
-test: $(WARM)
+test: $(WARM) $(PYC)
 	$(BIN)/python -m pytest tests
 
-bench: $(WARM)
+bench: $(WARM) $(PYC)
 	$(BIN)/python benchmarks/run_all.py
 
 clean:

@@ -150,3 +150,20 @@ def test_a_twin_from_its_cached_plan_imports_no_sympy(model):
     out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-2000:]
+
+
+def test_the_modal_tower_node_imports_neither_numba_nor_scipy_linalg():
+    """The tower's unit steps in closed form on numpy (step_unmodulated): its node process needs no
+    compiled kernel and no scipy.linalg (windtwin.linear no longer imports zoh.py with the package)."""
+    import os
+    import subprocess
+    import sys
+
+    cfg = {"structure": {"model": "modal"}, "duration_s": 0.05}
+    cached_plan(load_config(cfg))
+    code = ("import sys; from windtwin.cosim.config import load_config; from windtwin.cosim.plan import cached_plan; "
+            f"twin = cached_plan(load_config({cfg!r})).twin(nodes=['tower']); "
+            "print(sorted(m for m in ('numba', 'scipy.linalg', 'sympy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-2000:]
