@@ -36,12 +36,21 @@ except BaseException:
 
 
 def bare_nodes(n: int, env: dict) -> float:
-    """Seconds from starting n bare node processes until all n publishers are seen."""
+    """Seconds from starting n bare node processes until all n publishers are seen.
+
+    The listener's participant takes the discovery settings of `env`, as the bring-up's supervisor
+    does (bringup._environment): under rmw_fastrtps's own LOCALHOST settings it announced itself
+    every 3 s and saw the nodes 3.6 s after their start, against 1.1-2.0 s with the bring-up's
+    profile (the nodes ready after 1.1-1.8 s)."""
     import rclpy
 
+    from windtwin_ros.bringup import _environment
+    from windtwin_ros.dds import PROFILE_VARIABLE, RANGE_VARIABLE
+
     context = rclpy.Context()
-    rclpy.init(context=context)
-    listener = rclpy.create_node("bench_listener", context=context)
+    with _environment(env, (RANGE_VARIABLE, PROFILE_VARIABLE)):
+        rclpy.init(context=context)
+        listener = rclpy.create_node("bench_listener", context=context)
     t0 = time.perf_counter()
     procs = [subprocess.Popen([sys.executable, "-c", BARE_NODE, f"bare{i}"], env=env) for i in range(n)]
     try:
@@ -54,7 +63,11 @@ def bare_nodes(n: int, env: dict) -> float:
         for p in procs:
             p.terminate()
         for p in procs:
-            p.wait()
+            try:   # a bare rclpy process can hang in its teardown (bringup's TEARDOWN notes)
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
         listener.destroy_node()
         rclpy.try_shutdown(context=context)
 

@@ -426,19 +426,23 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     pacers = {ns: pacer_role(plan.wiring_table()) for ns, plan in turbine_plans}
     clock_owner = absolute(namespaces[0], pacers[namespaces[0]] + ("_drive" if pacers[namespaces[0]] in drive else ""))
 
+    paced = {ns: (absolute(ns, plan.wiring_table().topic_of(pacers[ns]).name),
+                  plan.wiring_table().topic_of(pacers[ns]).type) for ns, plan in turbine_plans}
     context = rclpy.Context()
-    with _environment(env, ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)):  # this process's participant
+    # this process's participant: rmw_fastrtps creates it with the context's first node, not at
+    # init, so the supervisor is made inside too. Made outside, the participant took rmw's own
+    # LOCALHOST settings (announcing every 3 s, not ANNOUNCE_S) and found the nodes up to 3 s
+    # after they were up (benchmarks/bench_bringup.py: bare nodes seen after 3.6 s, not 1.6-2.3 s)
+    with _environment(env, ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)):
         rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
                    signal_handler_options=SignalHandlerOptions.NO)
+        supervisor = _Supervisor(context, paced)
     stopping: list[str] = []
     old_handlers = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             old_handlers[sig] = signal.signal(sig, lambda s, _f: stopping.append(signal.Signals(s).name))
     executor = make_executor(context)
-    paced = {ns: (absolute(ns, plan.wiring_table().topic_of(pacers[ns]).name),
-                  plan.wiring_table().topic_of(pacers[ns]).type) for ns, plan in turbine_plans}
-    supervisor = _Supervisor(context, paced)
     executor.add_node(supervisor.node)
     recorder = None
     coupling: list[str] = []        # the recorded coupling topics, for the final drain

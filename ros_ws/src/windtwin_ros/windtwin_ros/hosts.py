@@ -192,9 +192,9 @@ def summary(namespaces: list[str], *, domain_id: int | None = None, wait_s: floa
             statuses[entry["name"].removesuffix("_drive")] = entry
 
     context = rclpy.Context()
-    with _environment(ros_env(domain_id), (RANGE_VARIABLE, PROFILE_VARIABLE)):
+    with _environment(ros_env(domain_id), (RANGE_VARIABLE, PROFILE_VARIABLE)):  # the participant comes
         rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("windtwin_summary", context=context)
+        node = rclpy.create_node("windtwin_summary", context=context)    # with the first node (bringup.run)
     for ns in namespaces:
         node.create_subscription(message_class(DIAGNOSTIC_ARRAY), absolute(ns, DIAGNOSTICS_TOPIC), on_diag,
                                  twin_qos(), raw=True)
