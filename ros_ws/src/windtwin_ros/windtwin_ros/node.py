@@ -728,8 +728,12 @@ def run_node(args: list[str] | None = None, default_name: str = "twin_node") -> 
 GRAPH_SETTLE_S = 0.25
 
 DESTROY_LIMIT_S = 5.0
-TEARDOWN_ALARM_S = 60                # s after DESTROY_LIMIT_S (whole seconds: alarm(2)); long, so
-                                     # that a slow teardown that does end keeps its own exit code
+# s after DESTROY_LIMIT_S (whole seconds: alarm(2)). It was 60, so that a slow teardown that does
+# end kept its own exit code; since end_process skips the interpreter's finalization the teardown
+# is destroy_node and rclpy's shutdown (0.1 s here), and a hung one (2 of about 25 runs of
+# `up --duration 60` one evening, after the tower's or rotor's run was over and flushed) held the
+# whole `windtwin up` 65 s past its end
+TEARDOWN_ALARM_S = 10
 
 
 def exit_after(seconds: float, code: int, alarm_s: int = TEARDOWN_ALARM_S) -> None:
