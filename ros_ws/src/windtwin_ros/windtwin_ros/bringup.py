@@ -560,6 +560,9 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 break
     finally:
         summary.phases = dict(phases.times)
+        # every node ended by itself: each flushed what it sent (acknowledged by this process's
+        # readers) before it exited, so what is left is in this process already
+        ended = all(p.poll() is not None for p in children.values()) and all(n.future.done() for n in local_nodes)
         _stop_children(children)
         complete = None
         if recorder is not None and supervisor.steps_stamp >= total * step_ns:
@@ -568,7 +571,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                         if recorder.counts.get(topic, 0) < total + 1]
 
             complete = lambda: not short()  # noqa: E731
-        _drain(executor, supervisor, recorder, complete)
+        _drain(executor, supervisor, recorder, complete, idle_s=DRAIN_IDLE_ENDED_S if ended else DRAIN_IDLE_S)
         if summary.exit_code == 0:
             summary.exit_code = _exit_code(children, local_nodes, supervisor.statuses, faults.stopped)
         if complete is not None and not complete():   # the run reached its end, the bag did not
@@ -759,7 +762,13 @@ def _fault(summary: Summary, echo, reported: set, line: str, code: int | None = 
         sys.stdout.flush()
 
 
-def _drain(executor, supervisor, recorder, complete=None, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
+# Silence that ends the final drain: after nodes that were stopped (a fault, a signal), whose last
+# messages may still be on their way; and after nodes that all ended by themselves, flushed
+# (0.3 s there was 0.2 s of every `windtwin up` spent waiting for nothing)
+DRAIN_IDLE_S, DRAIN_IDLE_ENDED_S = 0.3, 0.1
+
+
+def _drain(executor, supervisor, recorder, complete=None, idle_s: float = DRAIN_IDLE_S, limit_s: float = 5.0) -> None:
     """Take the messages still queued (last diagnostics, last stamps) until idle_s of silence, and
     for a run that reached its end, not before complete() (every coupling topic recorded at
     every step: on a loaded machine the last message can lag the others by more than idle_s),
