@@ -163,3 +163,34 @@ def test_a_cached_plan_serves_runs_of_another_length(tmp_path, monkeypatch):
     cached_plan({"duration_s": 30.0, "wind": {"type": "ntm", "speed": 10.0}})
     cached_plan({"duration_s": 60.0, "wind": {"type": "ntm", "speed": 10.0}})
     assert len(list((tmp_path / "plans").glob("*.npz"))) == 3  # 600 s record for 30 and 60 s, 700 s
+
+
+def test_the_tip_and_tower_top_entries_are_found_alike_for_both_structures():
+    """One reading of rotor/state and tower/state names serves the monitor, the bag plots and the
+    scene: the modal structure's OpenFAST channels, else the chain's outermost element and top."""
+    from windtwin.cosim.wiring import tip_entries, tower_top_entry
+
+    chain = [f"blade{b}_elem{i}" for b in (1, 2, 3) for i in (1, 2, 3)] + ["blade1_root"]
+    assert tip_entries(chain) == {1: "blade1_elem3", 2: "blade2_elem3", 3: "blade3_elem3"}
+    assert tip_entries(["blade1_elem10", "blade1_elem9"]) == {1: "blade1_elem10"}  # by number, not text
+    modal = [f"blade{b}_tip" for b in (1, 2, 3)] + [f"blade{b}_elem1" for b in (1, 2, 3)]
+    assert tip_entries(modal) == {1: "blade1_tip", 2: "blade2_tip", 3: "blade3_tip"}
+    assert tip_entries(["blade1_elem1_ip", "rotor", "blade_tip"]) == {}
+    assert tower_top_entry(["tower_top_fa", "TTDspFA"]) == "TTDspFA"
+    assert tower_top_entry(["tower_top_fa"]) == "tower_top_fa" and tower_top_entry(["rotor"]) is None
+
+
+def test_the_monitor_and_the_scene_read_the_same_tips():
+    from windtwin.outputs.scene import modal_tips
+    from windtwin_ros.monitor import tip_deflections, tower_top_fa
+
+    modal = {"name": ["blade1_elem1", "blade1_tip", "blade2_tip", "blade3_tip"], "position": [0.1, 1.0, 2.0, 3.0]}
+    assert tip_deflections(modal) == {"blade1": 1.0, "blade2": 2.0, "blade3": 3.0}
+    assert modal_tips(modal, 3) == [1.0, 2.0, 3.0]
+    chain = {"name": ["blade1_elem1", "blade1_elem2", "blade2_elem2"], "position": [0.1, 0.2, 0.4]}
+    assert tip_deflections(chain) == {"blade1": 0.2, "blade2": 0.4}
+    assert modal_tips(chain, 2) is None  # the scene draws the chain's blades its own way
+    short = {"name": ["blade1_tip", "blade2_tip"], "position": [1.0]}
+    assert tip_deflections(short) == {"blade1": 1.0} and modal_tips(short, 2) is None
+    assert tower_top_fa({"name": ["tower_top_fa", "TTDspFA"], "position": [0.1, 0.2]}) == 0.2
+    assert tower_top_fa({"name": ["rotor"], "position": [0.1]}) is None and tower_top_fa(None) is None

@@ -8,14 +8,13 @@ a `diagnostics` message once per simulated second with the energy residual of ea
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
 from windtwin.cosim.diagnostics import ERROR, OK, diagnostics_payload, status
 from windtwin.cosim.master import Master, RunResult
-from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
+from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, TOWER_TOP_ENTRIES, tip_entries, tower_top_entry
 from windtwin.errors import RecordingError
 
 WIND, AERO, ROTOR = "wind/inflow", "aero/loads", "rotor/state"
@@ -153,14 +152,10 @@ def bag_series(path: str | Path, namespace: str | None = None) -> dict[str, np.n
     names = {rel: set(rows[rel][0][1]["name"]) for rel in (TOWER, ROTOR) if rel in rows}
     # the tower top and the blade tips: the modal structure's OpenFAST channels (TTDspFA, OoPDefl
     # at the tip), else the chain's (its first mode's top, the outer element of each blade)
-    top = "TTDspFA" if "TTDspFA" in names.get(TOWER, ()) else "tower_top_fa"
+    top = tower_top_entry(names.get(TOWER, ())) or TOWER_TOP_ENTRIES[-1]
     out["t_tower"], out["tower_top_fa"] = js(TOWER, top, "position")
     if ROTOR in rows:
-        tips = sorted(n for n in names[ROTOR] if n.endswith("_tip"))
-        if not tips:
-            elements = [n for n in names[ROTOR] if re.fullmatch(r"blade\d+_elem\d+", n)]
-            outer = max(int(n.rpartition("elem")[2]) for n in elements)
-            tips = sorted(n for n in elements if n.endswith(f"_elem{outer}"))
+        tips = list(tip_entries(names[ROTOR]).values())
         series = [js(ROTOR, name, "position") for name in tips]
         out["t_tip"] = series[0][0] if series else np.array([])
         out["blade_tip_flap"] = np.mean([v for _, v in series], axis=0) if series else np.array([])

@@ -31,6 +31,7 @@ windtwin.cosim.modal_units, the rotor between aero and drivetrain; docs/structur
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Mapping
 
@@ -307,6 +308,32 @@ ELEMENTS = "blade{b}_elem{i}"
 ELEMENTS_IP = "blade{b}_elem{i}_ip"    # in-plane entries of the elements (aero/loads)
 ROOTS = "blade{b}_root"
 UNITS = "windtwin.cosim.subsystems"
+
+# The entries that carry the tower top's fore-aft displacement in tower/state: the modal tower's
+# OpenFAST channel, else the chain's first-mode top (the first present counts)
+TOWER_TOP_ENTRIES = ("TTDspFA", "tower_top_fa")
+_TIP_ENTRY = re.compile(r"blade(\d+)_(?:tip|elem(\d+))")
+
+
+def tower_top_entry(names: Iterable[str]) -> str | None:
+    """The entry of a tower/state message's names that carries the tower top (TOWER_TOP_ENTRIES)."""
+    present = set(names)
+    return next((name for name in TOWER_TOP_ENTRIES if name in present), None)
+
+
+def tip_entries(names: Iterable[str]) -> dict[int, str]:
+    """Blade number -> the entry of a rotor/state message's names that carries the blade tip's
+    out-of-plane deflection: the modal structure's `blade{b}_tip` (OpenFAST OoPDefl), else the
+    chain's outermost element `blade{b}_elem{i}` (largest i). Read by the monitor, the bag plots
+    and the scene, so that all three find the same tip."""
+    best: dict[int, tuple[float, str]] = {}
+    for name in names:
+        match = _TIP_ENTRY.fullmatch(name)
+        if match:
+            blade, rank = int(match.group(1)), float("inf") if match.group(2) is None else int(match.group(2))
+            if blade not in best or rank > best[blade][0]:
+                best[blade] = (rank, name)
+    return {blade: best[blade][1] for blade in sorted(best)}
 
 TWIN_WIRING = Wiring(
     nodes=(

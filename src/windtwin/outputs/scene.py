@@ -52,6 +52,7 @@ import numpy as np
 
 from windtwin.bag.cdr import stamp as ros_stamp
 from windtwin.bag.msgdefs import get_msgdef
+from windtwin.cosim.wiring import tip_entries
 from windtwin.errors import InputError
 
 MARKER = "visualization_msgs/msg/Marker"
@@ -180,10 +181,11 @@ def modal_tips(rotor_state: Mapping | None, n_blades: int) -> list[float] | None
     if not rotor_state:
         return None
     names, positions = list(rotor_state.get("name", ())), list(rotor_state.get("position", ()))
-    tips = [names.index(f"blade{b}_tip") if f"blade{b}_tip" in names else None for b in range(1, n_blades + 1)]
-    if any(k is None or k >= len(positions) for k in tips):
+    entries = tip_entries(names)
+    tips = [entries.get(b, "") for b in range(1, n_blades + 1)]
+    if not all(name.endswith("_tip") and names.index(name) < len(positions) for name in tips):
         return None
-    return [float(positions[k]) for k in tips]
+    return [float(positions[names.index(name)]) for name in tips]
 
 
 def tower_points(geometry: TurbineGeometry, top_displacement: float) -> np.ndarray:

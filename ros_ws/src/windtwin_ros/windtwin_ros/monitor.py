@@ -26,15 +26,13 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
+from windtwin.cosim.wiring import tip_entries, tower_top_entry
 from windtwin.errors import InputError
 
 from .topics import COUPLING_TOPIC, TWIN_TOPICS, drain, option_namespace, stamp_ns_from_cdr
 
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
-_BLADE_ELEMENT = re.compile(r"^blade(\d+)_elem(\d+)$")
-_BLADE_TIP = re.compile(r"^blade(\d+)_tip$")
-TIP = 10**9  # the tip entry ranks above every element
 _RESIDUAL_KEY = re.compile("energy_residual_j", re.IGNORECASE)
 
 
@@ -58,28 +56,22 @@ def stamp_ns(stamp: Mapping | None) -> int | None:
 
 
 def tip_deflections(rotor_state: Mapping | None) -> dict[str, float]:
-    """Out-of-plane tip deflection of each blade: the modal structure's `blade{b}_tip` (OpenFAST
-    OoPDefl), else the flap displacement of the chain's outermost element (`blade{b}_elem{i}`,
-    max i)."""
+    """Out-of-plane tip deflection of each blade, from the entry `windtwin.cosim.wiring.tip_entries`
+    names (the modal `blade{b}_tip`, else the chain's outermost element); a blade whose entry has
+    no position in the message is left out."""
     if not rotor_state:
         return {}
-    tips: dict[int, tuple[int, float]] = {}
-    positions = list(rotor_state.get("position", ()))
-    for k, name in enumerate(rotor_state.get("name", ())):
-        match = _BLADE_TIP.match(name) or _BLADE_ELEMENT.match(name)
-        if not match or k >= len(positions):
-            continue
-        blade = int(match.group(1))
-        element = TIP if match.re is _BLADE_TIP else int(match.group(2))
-        if blade not in tips or element > tips[blade][0]:
-            tips[blade] = (element, float(positions[k]))
-    return {f"blade{b}": tips[b][1] for b in sorted(tips)}
+    names, positions = list(rotor_state.get("name", ())), list(rotor_state.get("position", ()))
+    index = {name: k for k, name in enumerate(names)}
+    return {f"blade{b}": float(positions[index[name]]) for b, name in tip_entries(names).items()
+            if index[name] < len(positions)}
 
 
 def tower_top_fa(tower_state: Mapping | None) -> float | None:
-    """Tower-top fore-aft displacement: the modal tower's `TTDspFA`, else the chain's `tower_top_fa`."""
-    value = _joint(tower_state, "TTDspFA", "position")
-    return _joint(tower_state, "tower_top_fa", "position") if value is None else value
+    """Tower-top fore-aft displacement (`windtwin.cosim.wiring.tower_top_entry`: TTDspFA, else the
+    chain's tower_top_fa)."""
+    entry = tower_top_entry((tower_state or {}).get("name", ()))
+    return None if entry is None else _joint(tower_state, entry, "position")
 
 
 def _level(value: Any) -> int:
