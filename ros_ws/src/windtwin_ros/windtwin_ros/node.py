@@ -752,8 +752,8 @@ def exit_after(seconds: float, code: int, alarm_s: int = TEARDOWN_ALARM_S) -> No
 
 def end_process(code: int) -> NoReturn:
     """End a node process whose run is over and whose rclpy context is shut down: the atexit
-    handlers run (rclpy's among them) and standard output and error are flushed, then the process
-    exits at once. The interpreter's own finalization (module teardown, then the DDS library's
+    handlers run (logging's, and numba's where it is loaded) and standard output and error are
+    flushed, then the process exits at once. The interpreter's own finalization (module teardown, then the DDS library's
     static destructors) is skipped: it took 0.2 s of a lone process here and 0.5-0.8 s of each of
     six node processes ending together, between the last step and the end of `windtwin up`."""
     import atexit
