@@ -39,16 +39,15 @@ def bare_nodes(n: int, env: dict) -> float:
     """Seconds from starting n bare node processes until all n publishers are seen.
 
     The listener's participant takes the discovery settings of `env`, as the bring-up's supervisor
-    does (bringup._environment): under rmw_fastrtps's own LOCALHOST settings it announced itself
+    does (bringup.participant_environment): under rmw_fastrtps's own LOCALHOST settings it announced itself
     every 3 s and saw the nodes 3.6 s after their start, against 1.1-2.0 s with the bring-up's
     profile (the nodes ready after 1.1-1.8 s)."""
     import rclpy
 
-    from windtwin_ros.bringup import _environment
-    from windtwin_ros.dds import PROFILE_VARIABLE, RANGE_VARIABLE
+    from windtwin_ros.bringup import participant_environment
 
     context = rclpy.Context()
-    with _environment(env, (RANGE_VARIABLE, PROFILE_VARIABLE)):
+    with participant_environment(env):
         rclpy.init(context=context)
         listener = rclpy.create_node("bench_listener", context=context)
     t0 = time.perf_counter()

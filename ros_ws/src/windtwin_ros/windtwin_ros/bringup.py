@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
 from windtwin_ros.control import CONTROL_TOPIC, pacer_role
-from windtwin_ros.dds import PROFILE_VARIABLE
+from windtwin_ros.dds import PROFILE_VARIABLE, RANGE_VARIABLE
 from windtwin_ros.params import PLAN_ON_STDIN, TEARDOWN_SIGNAL
 
 if TYPE_CHECKING:
@@ -429,11 +429,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     paced = {ns: (absolute(ns, plan.wiring_table().topic_of(pacers[ns]).name),
                   plan.wiring_table().topic_of(pacers[ns]).type) for ns, plan in turbine_plans}
     context = rclpy.Context()
-    # this process's participant: rmw_fastrtps creates it with the context's first node, not at
-    # init, so the supervisor is made inside too. Made outside, the participant took rmw's own
-    # LOCALHOST settings (announcing every 3 s, not ANNOUNCE_S) and found the nodes up to 3 s
-    # after they were up (benchmarks/bench_bringup.py: bare nodes seen after 3.6 s, not 1.6-2.3 s)
-    with _environment(env, ("ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)):
+    with participant_environment(env):   # the supervisor is the context's first node
         rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
                    signal_handler_options=SignalHandlerOptions.NO)
         supervisor = _Supervisor(context, paced)
@@ -644,8 +640,14 @@ def _exit_code(children: dict, local_nodes: list, statuses: dict, stopped: set[s
 
 
 @contextlib.contextmanager
-def _environment(env: dict, names: tuple[str, ...]):
-    """os.environ with these variables of env for the duration (rmw reads them at init)."""
+def participant_environment(env: dict):
+    """os.environ with env's discovery settings (the range and the Fast DDS profile, `ros_env`)
+    while this process's DDS participant is made. rmw_fastrtps makes a context's participant with
+    the context's first node, not in rclpy.init, so both go inside. Made with the first node
+    outside, the bring-up's participant took rmw's own LOCALHOST settings (announcing every 3 s,
+    not dds.ANNOUNCE_S) and found nodes already up as much as 3 s late
+    (benchmarks/bench_bringup.py: bare nodes seen after 3.6 s, not 1.6-2.3 s)."""
+    names = (RANGE_VARIABLE, PROFILE_VARIABLE)
     saved = {name: os.environ.get(name) for name in names}
     try:
         for name in names:

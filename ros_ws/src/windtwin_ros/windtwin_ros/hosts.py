@@ -179,8 +179,7 @@ def summary(namespaces: list[str], *, domain_id: int | None = None, wait_s: floa
     from windtwin.bag.cdr import decode
     from windtwin.cosim.diagnostics import read_statuses
     from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, TWIN_WIRING, absolute
-    from windtwin_ros.bringup import Summary, ros_env, _environment
-    from windtwin_ros.dds import PROFILE_VARIABLE, RANGE_VARIABLE
+    from windtwin_ros.bringup import Summary, participant_environment, ros_env
     from windtwin_ros.node import make_executor
     from windtwin_ros.qos import message_class, twin_qos
 
@@ -192,9 +191,9 @@ def summary(namespaces: list[str], *, domain_id: int | None = None, wait_s: floa
             statuses[entry["name"].removesuffix("_drive")] = entry
 
     context = rclpy.Context()
-    with _environment(ros_env(domain_id), (RANGE_VARIABLE, PROFILE_VARIABLE)):  # the participant comes
+    with participant_environment(ros_env(domain_id)):
         rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node("windtwin_summary", context=context)    # with the first node (bringup.run)
+        node = rclpy.create_node("windtwin_summary", context=context)
     for ns in namespaces:
         node.create_subscription(message_class(DIAGNOSTIC_ARRAY), absolute(ns, DIAGNOSTICS_TOPIC), on_diag,
                                  twin_qos(), raw=True)
