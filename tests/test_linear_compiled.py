@@ -133,37 +133,35 @@ def test_a_modal_plan_does_not_depend_on_the_kernel(monkeypatch):
         assert np.array_equal(a, b) and np.any(a != 0.0)
 
 
-@pytest.mark.parametrize("model", ["modal", "chain"])
-def test_a_twin_from_its_cached_plan_imports_no_sympy(model):
-    """sympy derives the equations when a plan is built; a twin built from the cached plan (a
-    command, a node process) steps without it, since importing it cost 0.38 s of every start."""
+def _modules_loaded(cfg: dict, build: str, modules: str) -> list[str]:
+    """The names of `modules` (a Python expression over sys.modules) loaded by a fresh interpreter
+    that runs `build` with `plan`, the cached plan of cfg (built here first if it was not)."""
     import os
     import subprocess
     import sys
 
-    cfg = {"structure": {"model": model}, "duration_s": 0.05}
-    cached_plan(load_config(cfg))  # the plan in the cache, built here if it was not
+    cached_plan(load_config(cfg))
     code = ("import sys; from windtwin.cosim.config import load_config; from windtwin.cosim.plan import cached_plan; "
-            "from windtwin.cosim.master import Master; "
-            f"twin = cached_plan(load_config({cfg!r})).twin(); Master(twin).run(twin.n_steps); "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sympy'))")
+            f"from windtwin.cosim.master import Master; plan = cached_plan(load_config({cfg!r})); {build}; "
+            f"print(sorted({modules}))")
     out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-2000:]
+    return eval(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("model", ["modal", "chain"])
+def test_a_twin_from_its_cached_plan_imports_no_sympy(model):
+    """sympy derives the equations when a plan is built; a twin built from the cached plan (a
+    command, a node process) steps without it, since importing it cost 0.38 s of every start."""
+    loaded = _modules_loaded({"structure": {"model": model}, "duration_s": 0.05},
+                             "twin = plan.twin(); Master(twin).run(twin.n_steps)",
+                             "m for m in sys.modules if m.split('.')[0] == 'sympy'")
+    assert loaded == []
 
 
 def test_the_modal_tower_node_imports_neither_numba_nor_scipy_linalg():
     """The tower's unit steps in closed form on numpy (step_unmodulated): its node process needs no
     compiled kernel and no scipy.linalg (windtwin.linear no longer imports zoh.py with the package)."""
-    import os
-    import subprocess
-    import sys
-
-    cfg = {"structure": {"model": "modal"}, "duration_s": 0.05}
-    cached_plan(load_config(cfg))
-    code = ("import sys; from windtwin.cosim.config import load_config; from windtwin.cosim.plan import cached_plan; "
-            f"twin = cached_plan(load_config({cfg!r})).twin(nodes=['tower']); "
-            "print(sorted(m for m in ('numba', 'scipy.linalg', 'sympy') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), capture_output=True, text=True,
-                         check=True)
-    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-2000:]
+    loaded = _modules_loaded({"structure": {"model": "modal"}, "duration_s": 0.05}, "plan.twin(nodes=['tower'])",
+                             "m for m in ('numba', 'scipy.linalg', 'sympy') if m in sys.modules")
+    assert loaded == []

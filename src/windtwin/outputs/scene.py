@@ -181,11 +181,11 @@ def modal_tips(rotor_state: Mapping | None, n_blades: int) -> list[float] | None
     if not rotor_state:
         return None
     names, positions = list(rotor_state.get("name", ())), list(rotor_state.get("position", ()))
-    entries = tip_entries(names)
-    tips = [entries.get(b, "") for b in range(1, n_blades + 1)]
-    if not all(name.endswith("_tip") and names.index(name) < len(positions) for name in tips):
+    entries, index = tip_entries(names), {name: k for k, name in enumerate(names)}
+    tips = [index[entries[b]] if entries.get(b, "").endswith("_tip") else None for b in range(1, n_blades + 1)]
+    if any(k is None or k >= len(positions) for k in tips):
         return None
-    return [float(positions[names.index(name)]) for name in tips]
+    return [float(positions[k]) for k in tips]
 
 
 def tower_points(geometry: TurbineGeometry, top_displacement: float) -> np.ndarray:

@@ -556,9 +556,11 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 break
     finally:
         summary.phases = dict(phases.times)
-        # every node ended by itself: each flushed what it sent (acknowledged by this process's
-        # readers) before it exited, so what is left is in this process already
-        ended = all(p.poll() is not None for p in children.values()) and all(n.future.done() for n in local_nodes)
+        # every node finished its run (status 0): each flushed what it sent (acknowledged by this
+        # process's readers) before it exited, so what is left is in this process already; a node
+        # that crashed or was killed flushed nothing
+        ended = all(p.poll() == 0 for p in children.values()) and \
+            all(n.future.done() and n.exit_code == 0 for n in local_nodes)
         _stop_children(children)
         complete = None
         if recorder is not None and supervisor.steps_stamp >= total * step_ns:
@@ -764,8 +766,8 @@ def _fault(summary: Summary, echo, reported: set, line: str, code: int | None = 
         sys.stdout.flush()
 
 
-# Silence that ends the final drain: after nodes that were stopped (a fault, a signal), whose last
-# messages may still be on their way; and after nodes that all ended by themselves, flushed
+# Silence that ends the final drain: after nodes that were stopped or failed (a fault, a signal),
+# whose last messages may still be on their way; and after nodes that all finished, flushed
 # (0.3 s there was 0.2 s of every `windtwin up` spent waiting for nothing)
 DRAIN_IDLE_S, DRAIN_IDLE_ENDED_S = 0.3, 0.1
 
