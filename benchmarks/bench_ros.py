@@ -5,11 +5,14 @@ and the pacing lateness at 100 Hz real time (p50/p99 of publish time minus due t
 
 The embedded default configuration (NREL 5-MW, 100 Hz). Wall time is from the first to the
 last /clock message: the start-up (processes importing and building the twin) is not counted.
+The six-process runs go twice, with the twin's processes under SCHED_BATCH (the default) and
+under the default policy (`WINDTWIN_SCHED=normal`, `windtwin_ros.scheduling`), alternating.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import time
 
@@ -33,17 +36,38 @@ def main() -> None:
     h = twin.step_ns * 1e-9
     print(f"offline master: {offline:8.0f} steps/s  real-time factor {offline * h:6.1f}")
 
-    for layout in ("processes", "single"):
-        s = run({"duration_s": args.duration}, layout=layout, domain_id=args.domain_id, echo=None)
+    for layout, policy in LAYOUTS:
+        with policy_set(policy):
+            s = run({"duration_s": args.duration}, layout=layout, domain_id=args.domain_id, echo=None)
         assert s.exit_code == 0, s.format()
-        print(f"--layout {layout:9s}: {s.steps_per_s:8.0f} steps/s  real-time factor {s.real_time_factor:6.1f}"
-              f"  ratio to offline {s.steps_per_s / offline:5.2f}")
+        print(f"--layout {layout:9s} {policy:6s}: {s.steps_per_s:8.0f} steps/s  real-time factor "
+              f"{s.real_time_factor:6.1f}  ratio to offline {s.steps_per_s / offline:5.2f}")
 
-    for layout in ("processes", "single"):
-        s = run({"duration_s": args.paced}, layout=layout, pace="realtime", domain_id=args.domain_id, echo=None)
+    for layout, policy in LAYOUTS:
+        with policy_set(policy):
+            s = run({"duration_s": args.paced}, layout=layout, pace="realtime", domain_id=args.domain_id, echo=None)
         assert s.exit_code == 0, s.format()
-        print(f"--pace realtime --layout {layout:9s}: real-time factor {s.real_time_factor:5.3f}, "
+        print(f"--pace realtime --layout {layout:9s} {policy:6s}: real-time factor {s.real_time_factor:5.3f}, "
               f"lateness p50 {s.lateness_ms('p50'):.3f} ms, p99 {s.lateness_ms('p99'):.3f} ms")
+
+
+LAYOUTS = (("processes", "batch"), ("processes", "normal"), ("single", "batch"))
+
+
+@contextlib.contextmanager
+def policy_set(policy: str):
+    """WINDTWIN_SCHED for one bring-up (its node processes inherit the environment)."""
+    from windtwin_ros.scheduling import VARIABLE
+
+    old = os.environ.get(VARIABLE)
+    os.environ[VARIABLE] = policy
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[VARIABLE]
+        else:
+            os.environ[VARIABLE] = old
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING
 
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
+from windtwin_ros import scheduling
 from windtwin_ros.control import CONTROL_TOPIC, pacer_role
 from windtwin_ros.dds import PROFILE_VARIABLE, RANGE_VARIABLE
 from windtwin_ros.params import PLAN_ON_STDIN, TEARDOWN_SIGNAL
@@ -401,6 +402,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         raise InputError("--layout", layout, " or ".join(LAYOUTS))
     parse_pace(pace)
     _check_numbers(timeout_s, domain_id)
+    scheduling.wanted()     # WINDTWIN_SCHED checked before anything starts
     drive = dict(drive or {})
     drive_bags, drive_topics = drive_sources(drive)
     waits = waits or Waits()
@@ -429,10 +431,17 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     paced = {ns: (absolute(ns, plan.wiring_table().topic_of(pacers[ns]).name),
                   plan.wiring_table().topic_of(pacers[ns]).type) for ns, plan in turbine_plans}
     context = rclpy.Context()
-    with participant_environment(env):   # the supervisor is the context's first node
-        rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
-                   signal_handler_options=SignalHandlerOptions.NO)
-        supervisor = _Supervisor(context, paced)
+    # SCHED_BATCH from here to the end of the run: the supervisor's DDS threads and the node
+    # processes spawned below inherit it (`windtwin_ros.scheduling`)
+    restore_policy = scheduling.batch()
+    try:
+        with participant_environment(env):   # the supervisor is the context's first node
+            rclpy.init(context=context, domain_id=None if domain_id is None else int(domain_id),
+                       signal_handler_options=SignalHandlerOptions.NO)
+            supervisor = _Supervisor(context, paced)
+    except BaseException:
+        restore_policy()
+        raise
     stopping: list[str] = []
     old_handlers = {}
     if threading.current_thread() is threading.main_thread():
@@ -613,6 +622,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         rclpy.try_shutdown(context=context)
         for sig, handler in old_handlers.items():
             signal.signal(sig, handler)
+        restore_policy()
     if echo:
         echo(summary.format())
     return summary

@@ -48,7 +48,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from windtwin_ros import control
+from windtwin_ros import control, scheduling
 from windtwin.cosim.codec import clock_payload
 from windtwin.cosim.diagnostics import ERROR, OK, STALE, WARN, diagnostics_payload, status
 from windtwin.cosim.wiring import CLOCK, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC
@@ -699,6 +699,7 @@ def run_node(args: list[str] | None = None, default_name: str = "twin_node") -> 
     code = EXIT_INTERRUPTED
     try:
         if not stop:
+            scheduling.batch()  # before the node: the DDS threads its participant starts inherit it
             node = LockstepNode(default_name)
             code = spin_node(node, stop=stop)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

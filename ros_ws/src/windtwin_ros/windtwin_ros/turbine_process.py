@@ -55,6 +55,7 @@ def run_turbine() -> int:
 
     from windtwin.cosim.plan import Plan
     from windtwin.errors import InputError
+    from windtwin_ros import scheduling
     from windtwin_ros.node import LockstepNode, make_executor
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -64,6 +65,7 @@ def run_turbine() -> int:
     try:
         plan = Plan.from_bytes(plan_bytes, "plan on stdin")
         twin, digest = plan.twin(), plan.digest()
+        scheduling.batch()  # before the nodes: the DDS threads their participant starts inherit it
         for role, settings in header["nodes"].items():
             nodes.append(LockstepNode(role, namespace=header["namespace"], twin=twin,
                                       parameters=dict(settings, role=role, plan_digest=digest)))
