@@ -195,6 +195,29 @@ def test_a_node_checks_what_it_received_once_and_in_full(twin):
         stepper.inputs(1, _payloads(twin, outputs))
 
 
+def test_the_codec_verifies_what_it_decoded_for_a_node(twin):
+    """inputs(..., verify_for=unit): one isfinite over the decoded values. All finite: marked
+    checked for that unit. A non-finite entry of an input: a plain dict, which the unit's own check
+    rejects naming the port and the entry. A non-finite value the node does not read (the
+    drivetrain's hss_torque, which the controller does not take) leaves its inputs checked."""
+    unit = twin.units["aero"]
+    u = twin.codec.inputs("aero", _payloads(twin), verify_for=unit)
+    assert type(u) is CheckedInputs and u.checked_for is unit
+    assert set(u) == {p.name for p in unit.input_ports}
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    velocity = outputs["rotor"]["element_velocity"].copy()
+    velocity[4] = np.nan
+    outputs["rotor"] = dict(outputs["rotor"], element_velocity=velocity)
+    bad = twin.codec.inputs("aero", _payloads(twin, outputs), verify_for=unit)
+    assert type(bad) is dict and np.isnan(bad["element_velocity"][4])
+    with pytest.raises(SimulationError, match="element_velocity.*entry 4 is nan"):
+        unit.check_inputs(0, bad)
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    outputs["drivetrain"] = dict(outputs["drivetrain"], hss_torque=np.array([np.inf]))
+    controller = twin.units["controller"]
+    assert type(twin.codec.inputs("controller", _payloads(twin, outputs), verify_for=controller)) is CheckedInputs
+
+
 @pytest.fixture(scope="module")
 def chain_twin():
     """The paper's chain: its tower takes the sum of the three blade root forces."""

@@ -46,6 +46,23 @@ def _step_energies(e_k, e_k1, f_k, f_k1, h: float, dot) -> tuple[float, float, f
     return residual, flow_side, effort_side
 
 
+_SCALAR, _REPEAT, _VECTOR = "scalar", "repeat", "vector"
+
+
+def _kind_of(effort_size: int, flow_size: int) -> str:
+    if effort_size == flow_size:
+        return _SCALAR if effort_size == 1 else _VECTOR
+    if flow_size == 1:
+        return _REPEAT
+    raise ValueError(f"a bond's flow has {flow_size} entries against {effort_size} of its effort: "
+                     "expected as many, or one")
+
+
+def _item(value) -> float:
+    """The one entry of a value of size 1 as a Python float."""
+    return float(value.item()) if type(value) is np.ndarray else float(np.ravel(value)[0])
+
+
 @dataclass
 class BondAudit:
     """Running audit of one bond: feed it (e_k, f_k) once per step, in step order.
@@ -61,14 +78,24 @@ class BondAudit:
     energy_effort_side: float = 0.0
     steps: int = 0
     _last: tuple | None = field(default=None, repr=False)
+    _kind: str | None = field(default=None, repr=False)
 
-    def update(self, e: np.ndarray, f: np.ndarray) -> float:
-        """Add the sample of the next step end; returns this step's residual (0 for the first)."""
-        e, f = np.asarray(e, dtype=float), np.asarray(f, dtype=float)
-        if e.size == 1 and f.size == 1:     # a scalar bond: Python floats, same operations
-            e, f, dot = e.item(), f.item(), operator.mul
-        else:                               # copies: the caller's arrays may change
-            e, f, dot = np.array(e).ravel(), np.array(f).ravel(), np.dot
+    def update(self, e, f) -> float:
+        """Add the sample of the next step end; returns this step's residual (0 for the first).
+
+        A flow of one entry against an effort of several is repeated over the effort's entries
+        (`windtwin.cosim.wiring.Bond`). The bond's shape is read from its first sample and held:
+        a bond of one effort and one flow in Python floats, otherwise copies (the caller's arrays
+        may change) and np.dot."""
+        kind = self._kind
+        if kind is None:
+            kind = self._kind = _kind_of(np.size(e), np.size(f))
+        if kind == _SCALAR:
+            e, f, dot = _item(e), _item(f), operator.mul
+        else:
+            e = np.array(e, dtype=float).ravel()
+            f = np.full(e.size, np.ravel(f)[0], dtype=float) if kind == _REPEAT else np.array(f, dtype=float).ravel()
+            dot = np.dot
         residual = 0.0
         if self._last is not None:
             e0, f0 = self._last

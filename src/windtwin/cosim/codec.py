@@ -298,7 +298,8 @@ class TopicCodec:
                     for (_, _, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
         return plan, unit if sized else None
 
-    def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False) -> dict[str, np.ndarray]:
+    def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False,
+               verify_for=None) -> dict[str, np.ndarray]:
         """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads: each
         a new float64 array.
 
@@ -307,9 +308,16 @@ class TopicCodec:
         back as `CheckedInputs`, which the unit's `check_inputs` passes at once; a sum that
         overflowed to infinity, or an input whose size is not its port's, leaves them a plain
         dict, which the unit checks as usual.
+
+        verify_for=unit: payloads from outside (a ROS node's). The codec checks what it decoded
+        with one isfinite over all of it; when every value is finite and every input has its
+        port's size, the inputs come back as `CheckedInputs` for `unit`. Otherwise they come
+        back as a plain dict, and the unit's own check names the port and the entry.
         """
         plan, unit = self._decoders[node]
-        u = CheckedInputs(unit) if checked and unit is not None else {}
+        if unit is None:        # some input's size is not its port's: the unit's check says which
+            checked, verify_for = False, None
+        u = CheckedInputs(verify_for if verify_for is not None else unit) if checked or verify_for is not None else {}
         fallback: dict[str, dict] = {}
         for port, topic, layout, fld, lo, hi, names, reduce in plan:
             payload = payloads[topic]
@@ -323,6 +331,8 @@ class TopicCodec:
                     u = dict(u)
             else:
                 u[port] = values.copy()
+        if verify_for is not None and type(u) is CheckedInputs and not _all_finite(u):
+            u = dict(u)
         return u
 
     def _by_name(self, topic: str, payload: bytes, fld: str, names, take: int, cache: dict) -> np.ndarray:
@@ -343,3 +353,11 @@ class TopicCodec:
                 raise InputError(f"{topic} entry", name, f"an entry with a {fld} value (entries: {have[:8]})")
             out.append(float(values[have.index(name)]))
         return np.array(out)
+
+
+def _all_finite(u: Mapping[str, np.ndarray]) -> bool:
+    """Every entry of every input finite (one isfinite over them all)."""
+    values = list(u.values())
+    if not values:
+        return True
+    return bool(np.isfinite(values[0] if len(values) == 1 else np.concatenate(values)).all())

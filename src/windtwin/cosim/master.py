@@ -87,7 +87,7 @@ class Master:
         encode = [(n, topics[n]) for n in order]
         unencoded = [(n, p.name) for n in order for p in units[n].output_ports
                      if p.name not in codec.encoded_ports(n)]
-        bonds = [_BondFeed(BondAudit(b, self.h), units) for b in self.wiring.bonds]
+        bonds = [_BondFeed(BondAudit(b, self.h)) for b in self.wiring.bonds]
         audits = {feed.audit.bond.name: feed.audit for feed in bonds}
         if writer is not None:
             for n in order:
@@ -172,19 +172,14 @@ def run_farm(masters: list[Master], n_steps: int, writer=None, on_step=None,
 
 
 class _BondFeed:
-    """One bond's audit fed from the master's outputs: the effort and the flow of each step
-    end, a flow of size 1 repeated over a vector effort's entries (`windtwin.cosim.wiring.Bond`)."""
+    """One bond's audit fed from the master's outputs: the effort and the flow of each step end."""
 
-    def __init__(self, audit: BondAudit, units):
+    def __init__(self, audit: BondAudit):
         self.audit = audit
         (self.e_node, self.e_port), (self.f_node, self.f_port) = audit.bond.effort, audit.bond.flow
-        sizes = [units[node].port(port).size for node, port in (audit.bond.effort, audit.bond.flow)]
-        self.repeat = sizes[1] != sizes[0]
 
     def update(self, outputs) -> None:
-        e = outputs[self.e_node][self.e_port]
-        f = outputs[self.f_node][self.f_port]
-        self.audit.update(e, np.broadcast_to(f, np.shape(e)) if self.repeat else f)
+        self.audit.update(outputs[self.e_node][self.e_port], outputs[self.f_node][self.f_port])
 
 
 def _all_finite(outputs, ports) -> bool:

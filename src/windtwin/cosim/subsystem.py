@@ -70,11 +70,11 @@ class CheckedInputs(dict):
     """Inputs already checked for the unit `checked_for`: every input port present, each a
     float64 array of its port's size, all finite. Its `check_inputs` passes them at once.
 
-    Two places make them: the topic codec (`TopicCodec.inputs(..., checked=True)`), for the
-    offline master, which has checked every output finite before it decodes the next inputs
-    from them, and a ROS node's stepper (`windtwin_ros.twin_io`), right after the unit's own
-    full check of what the node received; inputs from anywhere else (a caller's dict) are
-    checked in full.
+    The topic codec makes them, in two ways. For the offline master (`TopicCodec.inputs(...,
+    checked=True)`), which has checked every output finite before it decodes the next inputs
+    from them. For a ROS node's stepper (`windtwin_ros.twin_io`, `inputs(..., verify_for=unit)`),
+    after one isfinite over everything it decoded from the payloads the node received. Inputs
+    from anywhere else (a caller's dict) are checked in full.
     """
 
     __slots__ = ("checked_for",)

@@ -60,18 +60,20 @@ class TwinStepper:
     def inputs(self, k: int, payloads: Mapping[str, bytes]) -> dict[str, np.ndarray]:
         """Decoded and checked inputs of stamp t_k (raises SimulationError naming the port),
         marked checked for the unit, so that its do_step does not check them a second time."""
-        u = self.codec.inputs(self.node, payloads)
-        self.unit.check_inputs(k * self.step_ns, u)
-        checked = CheckedInputs(self.unit.unit)
+        unit = self.unit.unit
+        u = self.codec.inputs(self.node, payloads, verify_for=unit)
+        if type(u) is CheckedInputs:     # all there, sized and finite
+            return u
+        self.unit.check_inputs(k * self.step_ns, u)     # raises, naming the port and the entry
+        checked = CheckedInputs(unit)
         checked.update(u)
         return checked
 
     def audit(self, u: Mapping[str, np.ndarray]) -> None:
         """Feed the bond audits the values of one stamp (own outputs, inputs received)."""
+        outputs = self.outputs
         for audit, own_port, input_port in self.audits.values():
-            e = np.asarray(self.outputs[own_port], dtype=float)
-            f = np.asarray(u[input_port], dtype=float)
-            audit.update(e, np.broadcast_to(f, e.shape) if f.size == 1 else f)
+            audit.update(outputs[own_port], u[input_port])
 
     def step(self, k: int, payloads: Mapping[str, bytes]) -> dict[str, bytes]:
         t_ns = k * self.step_ns
