@@ -1,6 +1,6 @@
 """The twin's processes run under SCHED_BATCH (`windtwin_ros.scheduling`): a reader woken by a
-message does not preempt the writer still publishing it (pacing lateness p99 1.5-1.8 ms ->
-0.33-0.38 ms in six processes, docs/performance.md "Scheduling")."""
+message does not preempt the writer still publishing it (pacing lateness p99 1.38-2.36 ms ->
+0.29-0.45 ms in six processes, docs/performance.md "Scheduling")."""
 
 from __future__ import annotations
 

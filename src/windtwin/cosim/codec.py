@@ -315,9 +315,10 @@ class TopicCodec:
         back as a plain dict, and the unit's own check names the port and the entry.
         """
         plan, unit = self._decoders[node]
-        if unit is None:        # some input's size is not its port's: the unit's check says which
-            checked, verify_for = False, None
-        u = CheckedInputs(verify_for if verify_for is not None else unit) if checked or verify_for is not None else {}
+        mark = None     # the unit the inputs come back checked for
+        if unit is not None:    # (None: some input's size is not its port's; the unit's check says which)
+            mark = verify_for if verify_for is not None else unit if checked else None
+        u = CheckedInputs(mark) if mark is not None else {}
         fallback: dict[str, dict] = {}
         for port, topic, layout, fld, lo, hi, names, reduce in plan:
             payload = payloads[topic]

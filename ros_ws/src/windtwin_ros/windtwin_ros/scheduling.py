@@ -12,9 +12,9 @@ thread never preempts the running one (`check_preempt_wakeup_fair`). The woken r
 an idle core or waits for the writer's slice to end. Its work is the same; only the order
 changes. Measured here (docs/performance.md, "Scheduling"), six node processes paced at 1x:
 - publish of the wind node's topic: p50 0.18 ms, p90 0.94 ms, p99 1.46 ms under SCHED_OTHER,
-  against 0.024 ms for its /clock, which only the bring-up reads;
-- the pacing lateness of the wind node: p99 1.46-1.80 ms under SCHED_OTHER, 0.33-0.38 ms with
-  every process under SCHED_BATCH.
+  against a p50 of 0.024 ms for its /clock, which nothing read in that run;
+- the pacing lateness of the wind node: p99 1.38-2.36 ms under SCHED_OTHER (11 runs),
+  0.29-0.45 ms with every process under SCHED_BATCH (5 runs).
 Free-running runs and a farm of one process per turbine gained too.
 
 The policy is set on the calling thread; the threads it starts after that (DDS's) and the
