@@ -63,6 +63,17 @@ def test_normal_keeps_the_default_policy_and_another_policy_is_left_alone(monkey
     assert in_thread(idle_thread) == (os.SCHED_IDLE, os.SCHED_IDLE)
 
 
+def test_batched_holds_for_a_block_only(monkeypatch):
+    monkeypatch.delenv(scheduling.VARIABLE, raising=False)
+
+    def body():
+        with scheduling.batched():
+            inside = os.sched_getscheduler(0)
+        return inside, os.sched_getscheduler(0)
+
+    assert in_thread(body) == (os.SCHED_BATCH, os.SCHED_OTHER)
+
+
 def test_a_bad_value_names_the_variable_and_what_it_takes(monkeypatch):
     monkeypatch.setenv(scheduling.VARIABLE, "fifo")
     with pytest.raises(InputError, match=r"WINDTWIN_SCHED = 'fifo': expected batch \(the default\) or normal"):
@@ -119,3 +130,41 @@ def test_a_bring_up_runs_its_node_processes_under_the_policy_and_restores_its_th
     assert all(p == {getattr(os, policy)} for p in nodes.values()), nodes
     assert seen["bring-up"] == getattr(os, policy)
     assert os.sched_getscheduler(0) == before == os.SCHED_OTHER
+
+
+@pytest.mark.ros
+def test_windtwin_record_reads_under_sched_batch(tmp_path):
+    """A reader beside the twin (here `windtwin record`) runs under SCHED_BATCH: under the default
+    policy its wake-ups preempted the nodes' publishes (p99 lateness 2.7-3.7 ms beside a paced
+    twin)."""
+    pytest.importorskip("rclpy")
+    import subprocess
+    import sys
+    import time
+
+    from ros_helpers import domain
+
+    env = {k: v for k, v in os.environ.items() if k != scheduling.VARIABLE}
+    proc = subprocess.Popen([sys.executable, "-m", "windtwin", "record", "-a", "-o", str(tmp_path / "r.mcap"),
+                             "--duration", "6", "--domain-id", str(domain()), "--no-progress"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    main, batch_threads = None, 0
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                main = os.sched_getscheduler(proc.pid)
+                batch_threads = sum(os.sched_getscheduler(int(t.name)) == os.SCHED_BATCH
+                                    for t in Path(f"/proc/{proc.pid}/task").iterdir())
+            except OSError:
+                break   # ended meanwhile
+            if main == os.SCHED_BATCH and batch_threads >= 3:   # DDS's threads, started after it
+                break
+            time.sleep(0.05)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    # the main thread and the threads it started since (numpy's BLAS pool is older and idle)
+    assert main == os.SCHED_BATCH and batch_threads >= 3, (main, batch_threads, out)

@@ -98,17 +98,20 @@ def view_options(args: argparse.Namespace) -> dict | None:
 def run_monitor(args: argparse.Namespace) -> int:
     """The dashboard, the `--once` probe or the `--foxglove` bridge (with the view)."""
     require_rclpy()
-    if args.foxglove:
-        from windtwin_ros.foxglove_bridge import run_bridge
+    from windtwin_ros.scheduling import batched
 
-        return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
-                          view_options(args))
-    from windtwin_ros import monitor
+    with batched():     # a reader beside the twin: its wake-ups must not preempt the nodes
+        if args.foxglove:
+            from windtwin_ros.foxglove_bridge import run_bridge
 
-    if args.once:
-        return monitor.run_once(args.namespace, args.timeout, as_json=args.json)
-    return monitor.run_live(args.namespace, refresh_s=args.refresh, duration_s=args.duration,
-                            as_json=args.json)
+            return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
+                              view_options(args))
+        from windtwin_ros import monitor
+
+        if args.once:
+            return monitor.run_once(args.namespace, args.timeout, as_json=args.json)
+        return monitor.run_live(args.namespace, refresh_s=args.refresh, duration_s=args.duration,
+                                as_json=args.json)
 
 
 def add_topics_arguments(p: argparse.ArgumentParser) -> None:
@@ -126,15 +129,17 @@ def run_topics(args: argparse.Namespace) -> int:
     from rclpy.node import Node
 
     from windtwin_ros import topics
+    from windtwin_ros.scheduling import batched
 
     namespace = topics.option_namespace(args.namespace) if args.namespace is not None else None
-    rclpy.init()
-    node = Node("windtwin_topics")
-    try:
-        rows = topics.topic_table(node, args.duration, namespace)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with batched():
+        rclpy.init()
+        node = Node("windtwin_topics")
+        try:
+            rows = topics.topic_table(node, args.duration, namespace)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
     if args.json:
         print(json.dumps({"duration_s": args.duration, "namespace": namespace,
                           "topics": [row.as_dict() for row in rows]}))
@@ -164,11 +169,14 @@ def run_record(args: argparse.Namespace) -> int:
     require_rclpy()
     from windtwin.terminal import Progress
     from windtwin_ros.recorder import record
+    from windtwin_ros.scheduling import batched
 
     bar = Progress("record", unit="messages", enabled=args.progress)
     try:
-        counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
-                        duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id, progress=bar)
+        with batched():
+            counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
+                            duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id,
+                            progress=bar)
     finally:
         bar.close()
     print(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {args.output}")
@@ -213,13 +221,15 @@ def run_play(args: argparse.Namespace) -> int:
     require_rclpy()
     from windtwin.terminal import Progress
     from windtwin_ros.replay import play
+    from windtwin_ros.scheduling import batched
 
     bag = bag_argument(args)
     bar = Progress("replay", unit="messages", enabled=args.progress)
     try:
-        n = play(bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
-                 clock_hz=args.clock or 0.0, domain_id=args.domain_id, delay_s=args.delay,
-                 wait_for_subscribers=args.wait_for_subscribers, progress=bar)
+        with batched():
+            n = play(bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
+                     clock_hz=args.clock or 0.0, domain_id=args.domain_id, delay_s=args.delay,
+                     wait_for_subscribers=args.wait_for_subscribers, progress=bar)
     finally:
         bar.close()
     print(f"published {n} messages from {bag}")

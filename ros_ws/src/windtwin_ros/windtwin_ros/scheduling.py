@@ -18,15 +18,19 @@ changes. Measured here (docs/performance.md, "Scheduling"), six node processes p
 Free-running runs and a farm of one process per turbine gained too.
 
 The policy is set on the calling thread; the threads it starts after that (DDS's) and the
-processes it spawns (the bring-up's node processes) inherit it. A thread under any other
+processes it spawns (the bring-up's node processes) inherit it. windtwin's tools that read or
+write the twin's topics beside it (`windtwin record`, `monitor`, `topics`, `replay`) run under
+it too (`batched`): a `windtwin record` under the default policy beside a paced twin raised its
+p99 lateness to 2.7-3.7 ms (4 runs), 0.47-1.14 ms under SCHED_BATCH (4 runs). A thread under any other
 policy (a real-time one a user set with `chrt`) is left as it is. `WINDTWIN_SCHED=normal` keeps
 the default policy (for comparisons: `benchmarks/bench_ros.py` runs both).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import Callable
+from typing import Callable, Iterator
 
 VARIABLE = "WINDTWIN_SCHED"
 NORMAL = "normal"
@@ -55,6 +59,17 @@ def batch() -> Callable[[], None]:
     except OSError:     # not permitted here (a seccomp profile, for one): run as before
         return _nothing
     return _back_to_other
+
+
+@contextlib.contextmanager
+def batched() -> Iterator[None]:
+    """`batch()` for the duration of a block (a tool's run: `windtwin record`, `monitor`,
+    `topics`, `replay`, which read or write the twin's topics beside its nodes)."""
+    restore = batch()
+    try:
+        yield
+    finally:
+        restore()
 
 
 def _back_to_other() -> None:
