@@ -21,9 +21,11 @@ The policy is set on the calling thread; the threads it starts after that (DDS's
 processes it spawns (the bring-up's node processes) inherit it. windtwin's tools that read or
 write the twin's topics beside it (`windtwin record`, `monitor`, `topics`, `replay`) run under
 it too (`batched`): a `windtwin record` under the default policy beside a paced twin raised its
-p99 lateness to 2.7-3.7 ms (4 runs), 0.47-1.14 ms under SCHED_BATCH (4 runs). A thread under any other
-policy (a real-time one a user set with `chrt`) is left as it is. `WINDTWIN_SCHED=normal` keeps
-the default policy (for comparisons: `benchmarks/bench_ros.py` runs both).
+p99 lateness to 2.7-3.7 ms (4 runs), against 0.47-1.14 ms under SCHED_BATCH (4 runs).
+
+A thread under any other policy (a real-time one a user set with `chrt`) is left as it is.
+`WINDTWIN_SCHED=normal` keeps the default policy (for comparisons: `benchmarks/bench_ros.py`
+runs both).
 """
 
 from __future__ import annotations
