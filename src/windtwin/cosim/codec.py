@@ -26,7 +26,7 @@ from typing import Mapping
 import numpy as np
 
 from windtwin.bag import cdr
-from windtwin.cosim.subsystem import CheckedInputs
+from windtwin.cosim.subsystem import CheckedInputs, entries_finite
 from windtwin.cosim.wiring import CLOCK, JOINT_FIELDS, JOINT_STATE, VECTOR_AXES, Topic, Wiring
 
 _F8 = np.dtype("<f8")
@@ -332,7 +332,7 @@ class TopicCodec:
                     u = dict(u)
             else:
                 u[port] = values.copy()
-        if verify_for is not None and type(u) is CheckedInputs and not _all_finite(u):
+        if verify_for is not None and type(u) is CheckedInputs and not entries_finite(list(u.values())):
             u = dict(u)
         return u
 
@@ -354,11 +354,3 @@ class TopicCodec:
                 raise InputError(f"{topic} entry", name, f"an entry with a {fld} value (entries: {have[:8]})")
             out.append(float(values[have.index(name)]))
         return np.array(out)
-
-
-def _all_finite(u: Mapping[str, np.ndarray]) -> bool:
-    """Every entry of every input finite (one isfinite over them all)."""
-    values = list(u.values())
-    if not values:
-        return True
-    return bool(np.isfinite(values[0] if len(values) == 1 else np.concatenate(values)).all())

@@ -23,6 +23,7 @@ import numpy as np
 
 from windtwin.cosim.bonds import BondAudit
 from windtwin.cosim.codec import clock_payload
+from windtwin.cosim.subsystem import entries_finite
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, absolute
 from windtwin.errors import RecordingError, SimulationError
 
@@ -108,7 +109,8 @@ class Master:
             stamp = k * step_ns
             outputs = {n: units[n].outputs() for n in order}
             payloads = {topic: codec.encode(n, outputs[n], stamp) for n, topic in encode}
-            if not (codec.all_finite() and _all_finite(outputs, unencoded)):  # the encoded values, the rest
+            # the values the codec encoded (`TopicCodec.all_finite`), then the ports no topic carries
+            if not (codec.all_finite() and entries_finite([outputs[n][p] for n, p in unencoded])):
                 bad = _first_nonfinite(outputs)
                 stopped = SimulationError(bad[0], bad[1], stamp, "output is not finite")
                 break
@@ -180,14 +182,6 @@ class _BondFeed:
 
     def update(self, outputs) -> None:
         self.audit.update(outputs[self.e_node][self.e_port], outputs[self.f_node][self.f_port])
-
-
-def _all_finite(outputs, ports) -> bool:
-    """The output ports (node, port) no topic carries are all finite (the codec checks the
-    values it encoded, `TopicCodec.all_finite`): one check over them all."""
-    if not ports:
-        return True
-    return bool(np.isfinite(np.concatenate([outputs[n][p] for n, p in ports], axis=None)).all())
 
 
 def _first_nonfinite(outputs: dict[str, dict[str, np.ndarray]]):

@@ -177,6 +177,12 @@ def _all_sized_and_finite(values: list, ports) -> bool:
     for value, port in zip(values, ports):
         if type(value) is not np.ndarray or value.size != port.size or value.dtype.kind != "f":
             return False
+    return entries_finite(values)
+
+
+def entries_finite(values: list) -> bool:
+    """Every entry of every array finite: one isfinite over them all (the inputs' check here and
+    the codec's, the master's over its outputs)."""
     if not values:
         return True
     flat = values[0] if len(values) == 1 else np.concatenate(values, axis=None)
