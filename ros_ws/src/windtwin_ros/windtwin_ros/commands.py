@@ -5,8 +5,10 @@
 for `topics`, as a console script of this package (`windtwin_monitor`, `windtwin_record`,
 `windtwin_replay`, whose `main` is `script_main` with the same `add_*_arguments`). The
 `run_*` functions are what both run. This module imports neither rclpy nor the rest of the
-package, so that `windtwin --help` works where ROS is not installed; each `run_*` imports
-what it runs, after `require_rclpy` has said clearly what is missing.
+package (but `scheduling`, which imports only the standard library), so that `windtwin --help`
+works where ROS is not installed; each `run_*` imports what it runs, after `require_rclpy` has
+said clearly what is missing. Each runs under SCHED_BATCH (`scheduling.batched`): a reader or
+writer beside the twin must not preempt its nodes' publishes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Callable
 
 from windtwin.argparsing import Parser, cli_number
 from windtwin.errors import InputError
+from windtwin_ros.scheduling import batched
 
 MONITOR_DESCRIPTION = ("Live dashboard: rotor and generator speed, power, pitch, tower-top and "
                        "blade tip deflection, step rate, real-time factor, energy residual, node "
@@ -95,23 +98,21 @@ def view_options(args: argparse.Namespace) -> dict | None:
     return {"turbine": args.turbine, "rate_hz": args.rate, "deflection_scale": args.deflection_scale}
 
 
+@batched()
 def run_monitor(args: argparse.Namespace) -> int:
     """The dashboard, the `--once` probe or the `--foxglove` bridge (with the view)."""
     require_rclpy()
-    from windtwin_ros.scheduling import batched
+    if args.foxglove:
+        from windtwin_ros.foxglove_bridge import run_bridge
 
-    with batched():     # a reader beside the twin: its wake-ups must not preempt the nodes
-        if args.foxglove:
-            from windtwin_ros.foxglove_bridge import run_bridge
+        return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
+                          view_options(args))
+    from windtwin_ros import monitor
 
-            return run_bridge(args.namespace, args.host, args.port, args.duration, args.allow_origin,
-                              view_options(args))
-        from windtwin_ros import monitor
-
-        if args.once:
-            return monitor.run_once(args.namespace, args.timeout, as_json=args.json)
-        return monitor.run_live(args.namespace, refresh_s=args.refresh, duration_s=args.duration,
-                                as_json=args.json)
+    if args.once:
+        return monitor.run_once(args.namespace, args.timeout, as_json=args.json)
+    return monitor.run_live(args.namespace, refresh_s=args.refresh, duration_s=args.duration,
+                            as_json=args.json)
 
 
 def add_topics_arguments(p: argparse.ArgumentParser) -> None:
@@ -122,6 +123,7 @@ def add_topics_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="JSON instead of a table")
 
 
+@batched()
 def run_topics(args: argparse.Namespace) -> int:
     """The topic table, measured over `args.duration` seconds."""
     require_rclpy()
@@ -129,17 +131,15 @@ def run_topics(args: argparse.Namespace) -> int:
     from rclpy.node import Node
 
     from windtwin_ros import topics
-    from windtwin_ros.scheduling import batched
 
     namespace = topics.option_namespace(args.namespace) if args.namespace is not None else None
-    with batched():
-        rclpy.init()
-        node = Node("windtwin_topics")
-        try:
-            rows = topics.topic_table(node, args.duration, namespace)
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
+    rclpy.init()
+    node = Node("windtwin_topics")
+    try:
+        rows = topics.topic_table(node, args.duration, namespace)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
     if args.json:
         print(json.dumps({"duration_s": args.duration, "namespace": namespace,
                           "topics": [row.as_dict() for row in rows]}))
@@ -165,18 +165,16 @@ def add_record_arguments(p: argparse.ArgumentParser) -> None:
     add_progress_arguments(p)
 
 
+@batched()
 def run_record(args: argparse.Namespace) -> int:
     require_rclpy()
     from windtwin.terminal import Progress
     from windtwin_ros.recorder import record
-    from windtwin_ros.scheduling import batched
 
     bar = Progress("record", unit="messages", enabled=args.progress)
     try:
-        with batched():
-            counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
-                            duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id,
-                            progress=bar)
+        counts = record(args.topics, args.output, all_topics=args.all, sim_time=not args.wall_time,
+                        duration_s=args.duration, overwrite=args.overwrite, domain_id=args.domain_id, progress=bar)
     finally:
         bar.close()
     print(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {args.output}")
@@ -217,19 +215,18 @@ def bag_argument(args: argparse.Namespace) -> str:
     return bag_after_topics(args)
 
 
+@batched()
 def run_play(args: argparse.Namespace) -> int:
     require_rclpy()
     from windtwin.terminal import Progress
     from windtwin_ros.replay import play
-    from windtwin_ros.scheduling import batched
 
     bag = bag_argument(args)
     bar = Progress("replay", unit="messages", enabled=args.progress)
     try:
-        with batched():
-            n = play(bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
-                     clock_hz=args.clock or 0.0, domain_id=args.domain_id, delay_s=args.delay,
-                     wait_for_subscribers=args.wait_for_subscribers, progress=bar)
+        n = play(bag, rate=args.rate, loop=args.loop, topics=args.topics, start_offset=args.start_offset,
+                 clock_hz=args.clock or 0.0, domain_id=args.domain_id, delay_s=args.delay,
+                 wait_for_subscribers=args.wait_for_subscribers, progress=bar)
     finally:
         bar.close()
     print(f"published {n} messages from {bag}")
