@@ -111,6 +111,17 @@ class ModulatedLinear:
             start = np.concatenate([[0], np.cumsum(np.count_nonzero(nonzero, axis=1))]).astype(np.int64)
             entry = np.nonzero(nonzero)[1].astype(np.int64)
             self._table = (self.exponents, start, entry, flat[nonzero], rows, cols)
+            self._load_compiled()
+
+    def _load_compiled(self) -> None:
+        """Load the compiled step and output now, with the argument types a run passes. numba
+        loads a function from its cache at its first call, and the first compiled call in a
+        process also sets up numba's typing of the CPU target: 0.4-0.6 s in a rotor node.
+        Paid at its first step, that came after the start barrier, and the other five nodes
+        waited for it. The calls compute at zero signals and inputs and change nothing."""
+        zeros = np.zeros(self.m)
+        self._jit.output_at(*self._table, 0.0, 0.0, 0.0, self.x, zeros, self.n, self.m)
+        self._jit.step_at(*self._table, 0.0, 0.0, 0.0, self.x, zeros, zeros, self.n, self.m, self.h, self.substeps)
 
     def on_numpy(self) -> "ModulatedLinear":
         """This model on the numpy path whatever the kernel (a plan's trim uses it, so that the
