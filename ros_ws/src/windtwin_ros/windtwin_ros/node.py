@@ -190,7 +190,8 @@ class LockstepNode(Node):
         for topic, pub in self._all_pubs.items():
             consumers = self.consumers.get(topic, ())
             twin_seen, side_seen = 0, 0
-            for info in self.get_subscriptions_info_by_topic(pub.topic_name):
+            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+            for info in infos:
                 role = info.node_name.removesuffix("_drive")  # a replayer driving in place of a node
                 if role in consumers and info.node_namespace == self.ns:
                     twin_seen += 1
@@ -202,7 +203,7 @@ class LockstepNode(Node):
                 missing.append(
                     f"{pub.topic_name} has {twin_seen}/{len(consumers)} twin and {side_seen}/{side_wanted} other subscribers"
                 )
-            names = {(info.node_namespace, info.node_name) for info in self.get_subscriptions_info_by_topic(pub.topic_name)}
+            names = {(info.node_namespace, info.node_name) for info in infos}
             absent = [want for want in self.wanted_nodes if not _named(want, names)]
             if absent:
                 missing.append(f"{pub.topic_name} has no subscriber named {', '.join(absent)}")
@@ -215,14 +216,24 @@ class LockstepNode(Node):
             missing.append(f"no configuration digest from {', '.join(self.consensus.missing())} yet")
         return missing
 
+    def _short_of_matches(self) -> bool:
+        """The matched counts alone say the graph is incomplete. They are read without a graph
+        query: `graph_missing` builds an object per endpoint of every topic it looks at, 0.1 ms
+        or more a call, and six nodes polling it every 5 ms while the others still import took
+        about 0.75 s of CPU from their start-up (2026-12-24)."""
+        return (any(pub.get_subscription_count() < self.expected[topic] for topic, pub in self._all_pubs.items())
+                or any(sub.get_publisher_count() < 1 for sub in self.subs))
+
     def _check_barrier(self) -> None:
         if self.consensus is not None and self._disagreeing():
             return
-        missing = self.graph_missing()
-        if missing:
+        waited = time.perf_counter() - self.created
+        timed_out = 0 < self.startup_timeout_s < waited
+        short = self._short_of_matches()
+        missing = self.graph_missing() if timed_out or not short else []
+        if short or missing:
             self._complete_since = None
-            waited = time.perf_counter() - self.created
-            if 0 < self.startup_timeout_s < waited:
+            if timed_out:
                 self._fail(ERROR, EXIT_STALL, f"graph incomplete after {waited:.1f} s: " + "; ".join(missing))
             return
         now = time.perf_counter()
@@ -641,9 +652,9 @@ def spin_node(node: LockstepNode, executor=None, stop: list | None = None) -> in
     executor = executor or make_executor(node.context)
     executor.add_node(node)
     try:
-        # spin_once in a loop: the EventsExecutor's spin_until_future_complete busy-waits here.
+        # in slices of 0.1 s, so that a stop signal is seen within one
         while not node.future.done() and node.context.ok() and not stop:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(node.future, timeout_sec=0.1)
         if stop and not node.future.done():
             node.stop(f"stopped by {signal.Signals(stop[0]).name}")
             node.flush(timeout_s=0.5)
