@@ -396,7 +396,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     from rclpy.signals import SignalHandlerOptions
 
     from windtwin_ros.lockstep import parse_pace
-    from windtwin_ros.node import make_executor
+    from windtwin_ros.node import make_executor, spin_for
 
     if layout not in LAYOUTS:
         raise InputError("--layout", layout, " or ".join(LAYOUTS))
@@ -506,7 +506,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         roles = tuple(wiring.node_names)
 
         codes: dict[str, int] = {}
-        last_look = last_check = 0.0
+        last_look = 0.0
         while True:
             phases.watch(supervisor, expected_nodes)
             if "running" not in phases.times:
@@ -528,11 +528,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             if stopping:
                 faults.report(f"stopped by {stopping[0]}", code=130)
                 break
-            executor.spin_once(timeout_sec=0.02)
-            now = time.perf_counter()
-            if now - last_check < SUPERVISE_PERIOD_S:
-                continue  # spin_once runs one callback: in one process that is many per step
-            last_check = now
+            spin_for(executor, SUPERVISE_PERIOD_S)
             t_sim = supervisor.steps_stamp / 1e9
             if progress is not None and "running" in phases.times:
                 progress.update(supervisor.steps_stamp // step_ns)

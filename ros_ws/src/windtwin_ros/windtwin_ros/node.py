@@ -73,6 +73,13 @@ def make_executor(context=None):
         return SingleThreadedExecutor(context=context)
 
 
+def spin_for(executor, seconds: float) -> None:
+    """Run the executor's callbacks for `seconds` in one call. A spin_once per callback returns to
+    Python for each of them: in one process of six nodes that is 17 callbacks a step, about
+    10 us each of the loop's own Python and the executor's re-entry (2026-12-24)."""
+    executor.spin_until_future_complete(Future(), timeout_sec=seconds)
+
+
 class LockstepNode(Node):
     """A twin node: subsystem `role` of `twin` (built from the parameters when not given).
 
@@ -251,6 +258,8 @@ class LockstepNode(Node):
                 return
         if self.pacer is not None and self.start_paused:
             self.pacer.pause()
+        if self.consensus is not None:
+            self.consensus.running = True
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
