@@ -4,8 +4,8 @@ Nodes started on several hosts each read their own plan or parameters file; one 
 another wind speed would otherwise step in lockstep with the others and give another result. So
 each node publishes the digest of its plan (`windtwin.cosim.plan.Plan.digest`, sha256 of the
 plan's bytes) on the latched topic `{ns}/twin/plan` (RELIABLE, TRANSIENT_LOCAL, `plan_qos`), and
-again every `REPEAT_S` wall seconds while it runs, so that a node that joins late gets every
-digest within REPEAT_S. The barrier also takes what the subscription holds itself (`poll`):
+again every `REPEAT_S` wall seconds, so that a node that joins late gets every digest within
+REPEAT_S, until its run has begun and every node has said it has all of them. The barrier also takes what the subscription holds itself (`poll`):
 DDS signals "data available" only when a reader goes from nothing unread to something, and
 rclpy's EventsExecutor misses that signal for what arrives before the node is added to it, so a
 latched digest taken in that moment would stay unread, and nothing after it signalled (seen
@@ -69,9 +69,20 @@ class PlanConsensus:
         self.pub = node.create_publisher(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, plan_qos())
         self.sub = node.create_subscription(message_class(DIAGNOSTIC_ARRAY), PLAN_TOPIC, self._on_digests,
                                             plan_qos(READER_DEPTH), raw=True)
+        self.running = False   # the node's run has begun (its barrier passed); set by the node
+        self.quiet = False     # running and settled: nothing more to send or to read
         self._announce()
-        self.timer = node.create_timer(REPEAT_S, lambda: self.pub.publish(self.payload),
-                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.timer = node.create_timer(REPEAT_S, self._repeat, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _repeat(self) -> None:
+        """Send the digest again, until the run has begun and every node has said it has every
+        digest: then no node waits for this one's, and the repeats stop. They cost a farm of 8
+        in one process 96 publishes a second, each decoded by five nodes."""
+        if self.running and self.settled():
+            self.quiet = True
+            self.timer.cancel()
+            return
+        self.pub.publish(self.payload)
 
     def _announce(self) -> None:
         """Publish this node's digest with the number of digests it has seen so far."""
@@ -85,6 +96,8 @@ class PlanConsensus:
         from windtwin.bag.cdr import decode
         from windtwin.cosim.diagnostics import read_statuses
 
+        if self.quiet:
+            return
         before = len(self.seen)
         for entry in read_statuses(decode(DIAGNOSTIC_ARRAY, payload)):
             digest = entry["values"].get(DIGEST_KEY)
