@@ -263,7 +263,7 @@ def record(topics: list[str], output: str, *, all_topics: bool = False, sim_time
         old = {s: signal.signal(s, lambda *_: stopping.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
     recorder = None
     try:
-        from windtwin_ros.node import make_executor
+        from windtwin_ros.node import make_executor, spin_for
 
         recorder = Recorder(output, sim_time=sim_time, discover=all_topics, wanted=topics, overwrite=overwrite,
                             context=context)
@@ -271,7 +271,7 @@ def record(topics: list[str], output: str, *, all_topics: bool = False, sim_time
         executor.add_node(recorder)
         t0 = time.monotonic()
         while not stopping and not (stop and stop()):
-            executor.spin_once(timeout_sec=0.1)
+            spin_for(executor, 0.05)
             if progress is not None:
                 progress.update(sum(recorder.counts.values()), f"on {len(recorder.counts)} topics")
             if duration_s and time.monotonic() - t0 > duration_s:

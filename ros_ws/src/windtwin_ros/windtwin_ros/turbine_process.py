@@ -56,7 +56,7 @@ def run_turbine() -> int:
     from windtwin.cosim.plan import Plan
     from windtwin.errors import InputError
     from windtwin_ros import scheduling
-    from windtwin_ros.node import LockstepNode, make_executor
+    from windtwin_ros.node import LockstepNode, make_executor, spin_for
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[LockstepNode] = []
@@ -73,7 +73,7 @@ def run_turbine() -> int:
         for node in nodes:
             executor.add_node(node)
         while not stop and not all(node.future.done() for node in nodes):
-            executor.spin_once(timeout_sec=0.1)
+            spin_for(executor, 0.02)
         for node in nodes:
             if not node.future.done():
                 node.stop(f"stopped by {signal.Signals(stop[0]).name}" if stop else "stopped")
