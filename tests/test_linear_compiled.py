@@ -165,3 +165,30 @@ def test_the_modal_tower_node_imports_neither_numba_nor_scipy_linalg():
     loaded = _modules_loaded({"structure": {"model": "modal"}, "duration_s": 0.05}, "plan.twin(nodes=['tower'])",
                              "m for m in ('numba', 'scipy.linalg', 'sympy') if m in sys.modules")
     assert loaded == []
+
+
+LOADED_AT_BUILD = """
+import numpy as np
+from windtwin.cosim.config import load_config
+from windtwin.cosim.plan import cached_plan
+from windtwin.linear import jitted
+from windtwin.linear.modulated import ModulatedLinear
+spec = cached_plan(load_config({"structure": {"model": "modal"}, "duration_s": 1.0})).specs["rotor"]["model"]
+before = (len(jitted.step_at.signatures), len(jitted.output_at.signatures))
+model = ModulatedLinear(**spec)
+print(before, (len(jitted.step_at.signatures), len(jitted.output_at.signatures)),
+      bool(np.array_equal(model.x, np.asarray(spec["x0"], dtype=float))))
+"""
+
+
+def test_the_rotor_loads_its_compiled_step_when_built_and_keeps_its_state(specs):
+    """In a fresh interpreter (numba's first call there is the costly one): no compiled rotor
+    function is loaded before the model is built, both are after, and the state is the spec's.
+    A rotor node paid that first call after its start barrier, with the other nodes waiting."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LOADED_AT_BUILD], capture_output=True, text=True,
+                          env={**__import__("os").environ, "WINDTWIN_KERNEL": "numba"}, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["(0,", "0)", "(1,", "1)", "True"], done.stdout
