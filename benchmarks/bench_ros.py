@@ -3,8 +3,9 @@ and the pacing lateness at 100 Hz real time (p50/p99 of publish time minus due t
 
     .venv/bin/python benchmarks/bench_ros.py [--duration 20] [--paced 10]
 
-The embedded default configuration (NREL 5-MW, 100 Hz). Wall time is from the first to the
-last /clock message: the start-up (processes importing and building the twin) is not counted.
+The embedded default configuration (NREL 5-MW, 100 Hz). Steps/s are the bring-up summary's:
+timed from the second computed step to the last, so the start-up (processes importing and
+building the twin, the start barrier, stamp 0) is not counted.
 The six-process runs go twice, with the twin's processes under SCHED_BATCH (the default) and
 under the default policy (`WINDTWIN_SCHED=normal`, `windtwin_ros.scheduling`), alternating.
 """
