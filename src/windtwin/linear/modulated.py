@@ -116,7 +116,7 @@ class ModulatedLinear:
     def _load_compiled(self) -> None:
         """Load the compiled step and output now, with the argument types a run passes. numba
         loads a function from its cache at its first call, and the first compiled call in a
-        process also sets up numba's typing of the CPU target: 0.4-0.6 s in a rotor node.
+        process also sets up numba's typing of the CPU target: 0.63 s in a rotor node.
         Paid at its first step, that came after the start barrier, and the other five nodes
         waited for it. The calls compute at zero signals and inputs and change nothing."""
         zeros = np.zeros(self.m)

@@ -5,11 +5,12 @@ another wind speed would otherwise step in lockstep with the others and give ano
 each node publishes the digest of its plan (`windtwin.cosim.plan.Plan.digest`, sha256 of the
 plan's bytes) on the latched topic `{ns}/twin/plan` (RELIABLE, TRANSIENT_LOCAL, `plan_qos`), and
 again every `REPEAT_S` wall seconds, so that a node that joins late gets every digest within
-REPEAT_S, until its run has begun and every node has said it has all of them. The barrier also takes what the subscription holds itself (`poll`):
-DDS signals "data available" only when a reader goes from nothing unread to something, and
-rclpy's EventsExecutor misses that signal for what arrives before the node is added to it, so a
-latched digest taken in that moment would stay unread, and nothing after it signalled (seen
-here: a farm in one process never completed its barrier). Its start barrier waits for the
+REPEAT_S, until its run has begun and every node has said it has all of them. The barrier also
+takes what the subscription holds itself (`poll`): DDS signals "data available" only when a
+reader goes from nothing unread to something, and rclpy's EventsExecutor misses that signal
+for what arrives before the node is added to it, so a latched digest taken in that moment
+would stay unread, and nothing after it signalled (seen here: a farm in one process never
+completed its barrier). Its start barrier waits for the
 digests of all nodes of its turbine. Each node also says how many digests it has seen. When
 they differ, a node waits until every node's digest has come and every node says it has seen
 all of them (or its start-up timeout has passed), so that the verdict does not depend on the
