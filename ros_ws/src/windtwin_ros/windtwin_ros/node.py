@@ -73,11 +73,12 @@ def make_executor(context=None):
         return SingleThreadedExecutor(context=context)
 
 
-def spin_for(executor, seconds: float) -> None:
-    """Run the executor's callbacks for `seconds` in one call. A spin_once per callback returns to
-    Python for each of them: in one process of six nodes that is 17 callbacks a step, about
-    10 us each of the loop's own Python and the executor's re-entry (2026-12-24)."""
-    executor.spin_until_future_complete(Future(), timeout_sec=seconds)
+def spin_for(executor, seconds: float, until: Future | None = None) -> None:
+    """Run the executor's callbacks for `seconds` in one call (less if `until` completes first).
+    A spin_once per callback returns to Python for each of them: in one process of six nodes
+    that is 17 callbacks a step, about 10 us each of the loop's own Python and the executor's
+    re-entry (2026-12-24)."""
+    executor.spin_until_future_complete(until if until is not None else Future(), timeout_sec=seconds)
 
 
 class LockstepNode(Node):
@@ -663,7 +664,7 @@ def spin_node(node: LockstepNode, executor=None, stop: list | None = None) -> in
     try:
         # in slices of 0.1 s, so that a stop signal is seen within one
         while not node.future.done() and node.context.ok() and not stop:
-            executor.spin_until_future_complete(node.future, timeout_sec=0.1)
+            spin_for(executor, 0.1, until=node.future)
         if stop and not node.future.done():
             node.stop(f"stopped by {signal.Signals(stop[0]).name}")
             node.flush(timeout_s=0.5)
