@@ -6,8 +6,10 @@ Runs the twin in one process (`windtwin up --layout single`, as fast as possible
 whole step of all six nodes is in one Python process, and prints steps/s and microseconds of
 wall time per step for:
 
-- the guard as it is (writer count kept from matched events) and as it was before (asking rcl
-  for the writer count at every message: `admit_asking_rcl` below re-creates that check),
+- the guard as it is (writer count kept from matched events; the graph's writer count on the
+  control topic only), asking the graph at every message of every topic too
+  (`admit_counting_the_graph`, not taken: see `windtwin_ros.guard`), and as it was before
+  (asking rcl for the matched count at every message: `admit_asking_rcl`),
 - the bring-up's supervisor looking at its children and statuses every 10 ms (now) and after
   every callback (before: `SUPERVISE_PERIOD_S` 0),
 - rclpy's EventsExecutor and its SingleThreadedExecutor,
@@ -86,6 +88,13 @@ def main() -> None:
     from windtwin_ros import node as node_module
     from windtwin_ros.guard import ProducerGuard
 
+    admit = ProducerGuard.admit
+
+    def admit_counting_the_graph(guard) -> bool:
+        """The guard with the graph's writer count at every message of every topic (not taken)."""
+        guard.graph_count = True
+        return admit(guard)
+
     def row(label, summary):
         print(f"{label:55s}: {summary.steps_per_s:7.0f} steps/s, {1e6 / max(summary.steps_per_s, 1e-9):7.0f} us/step",
               flush=True)
@@ -93,6 +102,8 @@ def main() -> None:
     one_run(1.0, factory, args.domain_id)  # warm: imports, plan cache
     for _ in range(2):  # twice, interleaved: the machine's load drifts
         row("guard count from matched events (now), EventsExecutor", one_run(args.duration, factory, args.domain_id))
+        with patched(ProducerGuard, "admit", admit_counting_the_graph):
+            row("guard counting the graph at every message (not taken)", one_run(args.duration, factory, args.domain_id))
         with patched(ProducerGuard, "admit", admit_asking_rcl):
             row("guard asking rcl at every message (before)", one_run(args.duration, factory, args.domain_id))
         with patched(bringup, "SUPERVISE_PERIOD_S", 0.0):

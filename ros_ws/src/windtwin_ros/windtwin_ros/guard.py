@@ -7,9 +7,9 @@ the domain — is an intruder, and what it sends must never reach a unit or the 
 
 rclpy 7.1.6 (Jazzy, these wheels) does not say which writer sent a message: its message info
 holds timestamps and sequence numbers only, and the EventsExecutor the twin uses delivers no
-message info at all. What DDS does say is when a writer is matched with a reader (the
-subscription's `matched` event, queued before any data of that writer can arrive) and how many
-writers are matched now. So the guard
+message info at all. What DDS does say is which writers the participant has
+discovered (the graph) and when a writer is matched with a reader (the subscription's
+`matched` event, with how many writers are matched now). So the guard
 
 - at the start barrier pins the one writer it expects (its endpoint GID, from the graph) and
   refuses to start when any other writer is on the topic or has ever been matched;
@@ -19,10 +19,24 @@ writers are matched now. So the guard
   from then on no message on that topic can be told apart from a forged one.
 
 How many writers are matched is read from the subscription once, when the barrier pins the
-producer, and then kept from the matched events' current count: asking rcl for it at every
-message cost 50-95 us a call here (a node's 2-4 inputs each step, about 15 calls per step of a
-turbine). Once pinned the node is in its executor, so no matched event is missed; a count
-other than one is checked against the subscription before it is called an intrusion.
+producer, and then kept from the matched events' current count. Once pinned the node is in its
+executor, so no matched event is missed; a count other than one is checked against the
+subscription before it is called an intrusion.
+
+The matched event can come a moment late. Fast DDS 2.14 adds a writer to the reader
+(`RTPSReader::matched_writer_add`, in `EDP::pairing_writer_proxy_with_any_local_reader`) and
+only then calls the reader's listener that queues the event, so the writer's first message can
+reach the executor just before it (a clean CI run saw a forged reset applied that way once).
+The graph learns of the writer earlier: `PDP::addWriterProxyData` tells the participant
+listener (rmw's graph cache) before `EDPBasePUBListener::add_writer_from_change` pairs it with
+the reader. So a guard made with `graph_count=True` also asks the graph how many writers the
+topic has, at every message, and more than one is an intrusion (fewer than one is the
+producer gone with its last messages still queued). That call counts through every writer of
+the domain (`get_count_publishers`: 2.4 us a call in a quiet graph, 7 us in a running twin's),
+so it is for the topics whose messages are rare and change the run: the control topic. On the
+coupling topics (13 messages a step) it would cost about 90 us a step in one process, and more
+in a farm, so there the window stays: a forged message sent the moment its writer matches can
+be used in one step before the run stops as tampered.
 """
 
 from __future__ import annotations
@@ -46,6 +60,7 @@ class ProducerGuard:
     pinned: str | None = None
     matched_total: int = 0
     matched_now: int = 0  # writers matched now: read at pin(), then from the matched events
+    graph_count: bool = False  # also count the topic's writers in the graph at every message
     intrusion: str = ""
     intruders: list[str] = field(default_factory=list)
 
@@ -67,6 +82,11 @@ class ProducerGuard:
             self.matched_now = self.subscription.get_publisher_count()
             if self.matched_now != 1:
                 self._intrude(f"{self.matched_now} publishers matched on {self.topic}")
+                return False
+        if self.graph_count:
+            writers = self.node.handle.get_count_publishers(self.topic)
+            if writers > 1:
+                self._intrude(f"{writers} publishers on {self.topic} in the graph")
                 return False
         return True
 

@@ -496,7 +496,8 @@ class LockstepNode(Node):
         self._announced_hold = None
         self.pacer = None
         if self.role != pacer:
-            guard = ProducerGuard(self._full(control.CONTROL_TOPIC), self.ns, (pacer, f"{pacer}_drive"), node=self)
+            guard = ProducerGuard(self._full(control.CONTROL_TOPIC), self.ns, (pacer, f"{pacer}_drive"), node=self,
+                                  graph_count=True)
             events = SubscriptionEventCallbacks(matched=partial(self._on_matched, guard))
             guard.subscription = self.create_subscription(message_class(DIAGNOSTIC_ARRAY), control.CONTROL_TOPIC,
                                                           partial(self._on_command, guard), qos, raw=True,

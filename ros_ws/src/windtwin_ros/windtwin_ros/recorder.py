@@ -35,7 +35,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPo
 from windtwin.cosim.wiring import CLOCK
 from windtwin.errors import InputError, RecordingError
 from windtwin.bag.cdr import header_stamp_ns
-from windtwin_ros.control import Command, RunOffsets
+from windtwin_ros.control import CONTROL_TOPIC, Command, RunOffsets
 from windtwin_ros.guard import ProducerGuard
 from windtwin_ros.qos import message_class, qos_to_dict, twin_qos
 
@@ -94,7 +94,8 @@ class Recorder(Node):
         events = None
         if topic in self.producers:
             namespace, names = self.producers[topic]
-            guard = self.topic_guards[topic] = ProducerGuard(topic, namespace, names, node=self)
+            guard = self.topic_guards[topic] = ProducerGuard(topic, namespace, names, node=self,
+                                                             graph_count=topic.endswith(f"/{CONTROL_TOPIC}"))
             events = SubscriptionEventCallbacks(matched=guard.on_matched)
         self.subs[topic] = self.create_subscription(
             message_class(type_name), topic, partial(self._on_message, topic, stamped), qos, raw=True,

@@ -1,0 +1,58 @@
+"""The producer guard (`windtwin_ros.guard`) with `graph_count` (the control topic's) refuses a
+second writer's message even before the subscription's matched event for it has been handled:
+the graph already counts that writer. Without it (the coupling topics) that moment is open."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from ros_helpers import domain
+
+SCRIPT = """
+import time, rclpy
+from functools import partial
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from windtwin_ros.guard import ProducerGuard
+from windtwin_ros.node import make_executor, spin_for
+from windtwin_ros.qos import message_class, twin_qos
+rclpy.init()
+kind = message_class('diagnostic_msgs/msg/DiagnosticArray')
+reader = Node('aero', namespace='/wtg')
+producer = Node('wind', namespace='/wtg')
+guard = ProducerGuard('/wtg/wind/out', '/wtg', ('wind', 'wind_drive'), node=reader)
+events = SubscriptionEventCallbacks(matched=guard.on_matched)
+guard.subscription = reader.create_subscription(kind, 'wind/out', lambda m: None, twin_qos(), raw=True,
+                                                event_callbacks=events)
+producer.create_publisher(kind, 'wind/out', twin_qos())
+executor = make_executor()
+executor.add_node(reader)
+end = time.monotonic() + 30
+while guard.pin() is None and time.monotonic() < end:
+    spin_for(executor, 0.05)
+print('pinned', guard.pinned is not None, guard.matched_now, guard.admit())
+forger = Node('forger', namespace='/wtg')
+forger.create_publisher(kind, 'wind/out', twin_qos())
+while reader.handle.get_count_publishers('/wtg/wind/out') < 2 and time.monotonic() < end:
+    time.sleep(0.005)  # the reader's executor is not spun: its matched event waits in the queue
+print('unhandled event', guard.matched_now, guard.matched_total < 2)
+print('admitted by the events alone', guard.admit())
+guard.graph_count = True
+print('admitted', guard.admit())
+print('intrusion', guard.intrusion.split(':')[0])
+rclpy.try_shutdown()
+"""
+
+
+def test_the_control_topics_guard_refuses_a_second_writer_before_its_matched_event():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain()))
+    done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.splitlines()
+    assert lines[0] == "pinned True 1 True", done.stdout
+    assert lines[1] == "unhandled event 1 True", done.stdout  # the events alone would admit the message
+    assert lines[2] == "admitted by the events alone True", done.stdout
+    assert lines[3] == "admitted False", done.stdout
+    assert lines[4] == "intrusion 2 publishers on /wtg/wind/out in the graph", done.stdout
