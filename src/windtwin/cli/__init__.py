@@ -48,6 +48,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     import signal
 
+    from windtwin import collector
+
+    # As the process's entry (argv None) the collector is off while a command builds its run; a
+    # command that sets `releases_collector` turns it on as its run begins, any other before it
+    # starts. Called with arguments (tests, scripts) it leaves the caller's collector alone.
+    if argv is None:
+        collector.hold()
     # Over a file-size limit (ulimit -f) the kernel's SIGXFSZ would end the process at once;
     # ignored, the write fails with EFBIG and the recording is finished as far as it fits.
     if hasattr(signal, "SIGXFSZ"):
@@ -60,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if not getattr(args, "releases_collector", False):
+        collector.release()
     try:
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, not in Python's flush at exit

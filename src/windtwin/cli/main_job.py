@@ -26,7 +26,7 @@ def register(subparsers) -> None:
     p.add_argument("--layout", default="processes", choices=("processes", "single"))
     p.add_argument("--bag", help=f"the MCAP recording (default: outputs.bag, else {DEFAULT_BAG})")
     p.add_argument("--out", metavar="DIR", help=f"folder for the plots (default: outputs.plots, else {DEFAULT_PLOTS})")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, releases_collector=True)  # windtwin.collector
 
 
 def run(args: argparse.Namespace) -> int:

@@ -102,7 +102,7 @@ def _register_up(sub) -> None:
                    help="log time of stamp 0 in the recording: seconds since 1970, ISO 8601 "
                         "(2024-06-01T12:00:00Z) or now (default: outputs.start_epoch, else 0)")
     add_progress_arguments(p)
-    p.set_defaults(func=run_up)
+    p.set_defaults(func=run_up, releases_collector=True)  # windtwin.collector
 
 
 def _register_hosts(sub) -> None:

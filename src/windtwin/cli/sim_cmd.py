@@ -41,7 +41,7 @@ def register(sub) -> None:
                         "now (overrides outputs.start_epoch; default: 0, log times = simulated time)")
     p.add_argument("--quiet", action="store_true", help="no progress (same as --no-progress)")
     add_progress_arguments(p)
-    p.set_defaults(func=run_simulate)
+    p.set_defaults(func=run_simulate, releases_collector=True)  # windtwin.collector
 
     p = sub.add_parser("plot", help="PNG plots of windtwin bags (several: overlaid), with --psd their spectra")
     p.add_argument("bags", nargs="+", metavar="FILE.mcap", help="one or more windtwin bags")

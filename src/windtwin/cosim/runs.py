@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from windtwin import collector
 from windtwin.cosim.diagnostics import ERROR, OK, diagnostics_payload, status
 from windtwin.cosim.master import Master, RunResult
 from windtwin.cosim.wiring import DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, TOWER_TOP_ENTRIES, tip_entries, tower_top_entry
@@ -90,6 +91,7 @@ def simulate_farm(config, bag_path: str | Path | None, progress=None,
         if writer is not None:
             for master in masters:
                 writer.add_topic(master.topic(DIAGNOSTICS_TOPIC), DIAGNOSTIC_ARRAY)
+        collector.release()  # the run begins: its objects are built (windtwin.collector)
         results = run_farm(masters, first.n_steps, writer, on_step, keep_history)
         for master, twin, result in zip(masters, twins, results):
             if writer is not None and result.stopped is not None and writer.failure is None:

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from windtwin import collector
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
 from windtwin_ros import scheduling
@@ -500,6 +501,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             if grouped:
                 children[absolute(ns, TURBINE_PROCESS)] = _spawn_turbine(ns, grouped, plan.to_bytes(), env)
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
+        collector.release()  # the plans and this process's nodes are built (windtwin.collector)
         for node in local_nodes:
             executor.add_node(node)
         local_names = [(node.get_fully_qualified_name(), node) for node in local_nodes]

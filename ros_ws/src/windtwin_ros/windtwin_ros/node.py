@@ -29,12 +29,16 @@ from __future__ import annotations
 import signal
 import sys
 
+from windtwin import collector
+
 # Run as a process, note SIGINT and SIGTERM from the first line on: a stop while rclpy and numpy
 # still import must end the node quietly, not with a KeyboardInterrupt traceback. main() reads it.
+# The collector is held from here to the start barrier (windtwin.collector), imports included.
 STOP_SIGNALS: list[int] = []
 if __name__ == "__main__":
     for _sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_sig, lambda s, _f: STOP_SIGNALS.append(s))
+    collector.hold()
 import time
 from functools import partial
 from typing import NoReturn
@@ -261,6 +265,7 @@ class LockstepNode(Node):
             self.pacer.pause()
         if self.consensus is not None:
             self.consensus.running = True
+        collector.release()  # the run begins (a no-op unless the process entry held it)
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
@@ -701,6 +706,7 @@ def die_with_parent() -> None:
 def main(args: list[str] | None = None, default_name: str = "twin_node") -> NoReturn:
     """Entry point of `python -m windtwin_ros.node` and the per-node console scripts: runs the node
     and ends the process with its exit status (`end_process`)."""
+    collector.hold()  # until the start barrier (windtwin.collector)
     end_process(run_node(args, default_name))
 
 

@@ -18,10 +18,13 @@ from __future__ import annotations
 import signal
 import sys
 
+from windtwin import collector
+
 STOP_SIGNALS: list[int] = []
 if __name__ == "__main__":
     for _sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_sig, lambda s, _f: STOP_SIGNALS.append(s))
+    collector.hold()  # until the first node's start barrier (windtwin.collector), imports included
 
 import json  # noqa: E402
 from typing import NoReturn  # noqa: E402
@@ -37,6 +40,7 @@ def main() -> NoReturn:
     the process with their worst exit status (`windtwin_ros.node.end_process`)."""
     from windtwin_ros.node import end_process
 
+    collector.hold()  # (the console script's way in: held from here)
     end_process(run_turbine())
 
 
