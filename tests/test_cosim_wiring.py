@@ -61,10 +61,58 @@ def test_waits_and_readers_follow_from_the_connections():
     assert w.waits("tower") == ("rotor/state",)
     # the controller reads the hub wind and the azimuth too (a DISCON library's records 27, 60)
     assert w.waits("controller") == ("drivetrain/state", "wind/inflow")
-    # the wind reads nothing; it waits for the topics of the nodes it feeds so it cannot run ahead
-    assert w.inputs_of("wind") == () and w.waits("wind") == ("control/command", "aero/loads")
+    # the wind reads nothing; it keeps in step with the aero node, which waits for the controller
+    assert w.inputs_of("wind") == () and w.waits("wind") == ("aero/loads",)
     assert w.readers("aero/loads") == ("wind", "rotor", "drivetrain")
-    assert w.readers("control/command") == ("wind", "aero", "drivetrain")
+    assert w.readers("control/command") == ("aero", "drivetrain")
+
+
+def _steps_ahead(w, source: str, consumer: str) -> int | None:
+    """How many steps `source` can be ahead of `consumer` at most, from the waits alone: the
+    shortest chain of waited-for topics from the source back to the consumer (None: unbounded)."""
+    producer = {t.name: t.producer for t in w.topics}
+    best, frontier, d = {source: 0}, [source], 0
+    while frontier:
+        d += 1
+        nxt = []
+        for n in frontier:
+            for topic in w.waits(n):
+                p = producer[topic]
+                if p not in best:
+                    best[p] = d
+                    nxt.append(p)
+        frontier = nxt
+    return best.get(consumer)
+
+
+@pytest.mark.parametrize("name", ["TWIN_WIRING", "MODAL_WIRING"])
+def test_a_node_without_inputs_stays_a_few_steps_ahead_of_every_consumer(name):
+    """Following fewer consumers must still hold the source back by each: every consumer is on
+    a chain of waits from the source (the lockstep then bounds the lead by its length)."""
+    from windtwin.cosim import wiring
+
+    w = getattr(wiring, name)
+    source = next(n for n in w.node_names if not w.inputs_of(n))
+    leads = {c: _steps_ahead(w, source, c) for c in w.consumers_of(source)}
+    assert all(lead is not None and lead <= 2 for lead in leads.values()), leads
+    assert len(w.waits(source)) < len(w.consumers_of(source))  # and one subscription fewer
+
+
+def test_followed_picks_the_fewest_consumers_with_the_shortest_chains():
+    from windtwin.cosim.wiring import Connection, Node, Topic, Wiring, VECTOR3_STAMPED
+
+    def wiring(connections):
+        names = ("src", "a", "b", "c")
+        return Wiring(nodes=tuple(Node(n, n) for n in names),
+                      topics=tuple(Topic(f"{n}/out", VECTOR3_STAMPED, n, axes={"x": "y"}) for n in names),
+                      connections=tuple(Connection((s, "y"), (t, f"u_{s}")) for s, t in connections))
+
+    # a and b both read src; b also reads a: following b alone holds a back within 1 step
+    w = wiring([("src", "a"), ("src", "b"), ("a", "b")])
+    assert w.followed("src") == ("b",)
+    # no chain between a and b: both are followed
+    w = wiring([("src", "a"), ("src", "b")])
+    assert w.followed("src") == ("a", "b")
 
 
 def test_each_bond_is_audited_once_by_its_effort_producer():

@@ -16,8 +16,9 @@ the Jacobi master (`windtwin.cosim.master`), the monolithic reference
 (`windtwin.cosim.monolithic`), the toy twin and the topic table of README.md
 (`topic_table_markdown`; a test compares the two).
 
-A node whose unit has no inputs (the wind) still waits at every step for the topics of the
-nodes it feeds, so that no producer runs ahead of its consumers (`waits`).
+A node whose unit has no inputs (the wind) still waits at every step for the topic of a node
+it feeds, so that it never runs more than a few steps ahead of its consumers: of the nodes it
+feeds, the fewest whose own chains of inputs reach all the others (`waits`, `followed`).
 
 Entry names may carry index sets: `{b}` runs over the blades, `{i}` over the blade elements,
 `{j}` over the tower modes of the modal structure (all 1-based), expanded with the twin's
@@ -190,11 +191,52 @@ class Wiring:
     def waits(self, node: str) -> tuple[str, ...]:
         """Topics `node` needs for stamp t_k before it computes step k.
 
-        The topics of its sources; a node without inputs waits for the topics of its consumers
-        instead (it reads nothing from them, it only keeps in step).
+        The topics of its sources; a node without inputs waits for the topics of the consumers
+        it follows instead (`followed`: it reads nothing from them, it only keeps in step).
         """
-        sources = self.sources_of(node) or self.consumers_of(node)
+        sources = self.sources_of(node) or self.followed(node)
         return tuple(self.topic_of(n).name for n in sources)
+
+    def followed(self, node: str) -> tuple[str, ...]:
+        """The consumers a node without inputs keeps in step with, in node order.
+
+        It has to be held back by every consumer, but not through a topic of each: a consumer
+        whose output at t_k needs another consumer's output at t_(k-d) (a chain of d inputs)
+        holds that one within d steps as well. So it follows the fewest consumers whose chains
+        of inputs reach all the others, and of those the ones with the shortest chains. The
+        twin's wind follows the aero node alone, which waits for the controller's command: the
+        wind is at most 2 steps ahead of the controller (it was 1), and the controller's command
+        is one message a step fewer. The slack lets six processes overlap their steps: 868-1074
+        against 669-888 steps/s, alternating (docs/performance.md, "The wind follows the aero
+        node").
+        """
+        consumers = self.consumers_of(node)
+        reach = {c: self._upstream(c, node) for c in consumers}
+        left, kept = set(consumers), []
+        while left:
+            def gain(c):
+                covered = [n for n in left if n == c or n in reach[c]]
+                return len(covered), -max((reach[c].get(n, 0) for n in covered), default=0)
+            best = max(consumers, key=lambda c: (gain(c), -consumers.index(c)))
+            kept.append(best)
+            left -= {n for n in left if n == best or n in reach[best]}
+        return tuple(c for c in consumers if c in kept)
+
+    def _upstream(self, node: str, leave_out: str) -> dict[str, int]:
+        """Nodes whose outputs `node` needs, with the length of the shortest chain of inputs
+        (1: a source of its own), not going through `leave_out`."""
+        depth: dict[str, int] = {}
+        frontier, d = [node], 0
+        while frontier:
+            d += 1
+            nxt = []
+            for n in frontier:
+                for s in self.sources_of(n):
+                    if s != leave_out and s != node and s not in depth:
+                        depth[s] = d
+                        nxt.append(s)
+            frontier = nxt
+        return depth
 
     def readers(self, topic: str) -> tuple[str, ...]:
         """Twin nodes that subscribe to `topic`, in node order."""
