@@ -206,9 +206,8 @@ class Wiring:
         of inputs reach all the others, and of those the ones with the shortest chains. The
         twin's wind follows the aero node alone, which waits for the controller's command: the
         wind is at most 2 steps ahead of the controller (it was 1), and the controller's command
-        is one message a step fewer. The slack lets six processes overlap their steps: 868-1074
-        against 669-888 steps/s, alternating (docs/performance.md, "The wind follows the aero
-        node").
+        is one message a step fewer: six processes ran 907 against 836 steps/s (medians of 14
+        alternated runs, docs/performance.md "The wind follows the aero node").
         """
         consumers = self.consumers_of(node)
         reach = {c: self._upstream(c, node) for c in consumers}
