@@ -29,6 +29,14 @@ def domain() -> int:
     return int(first) + (os.getpid() * 13 + next(_ids)) % int(count or 150)
 
 
+def script_lines(script: str, timeout: float = 120) -> list[str]:
+    """Run a Python script on a domain of its own; the lines it printed (it must exit with 0)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain()))
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=timeout)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.splitlines()
+
+
 def children(pid: int) -> list[int]:
     out = []
     for task in Path(f"/proc/{pid}/task").glob("*"):

@@ -3,11 +3,7 @@ barrier, and stop once its run has begun and every node has said it has every di
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
-from ros_helpers import domain
+from ros_helpers import script_lines
 
 SCRIPT = """
 import time, rclpy
@@ -42,11 +38,8 @@ rclpy.try_shutdown()
 
 
 def test_digests_repeat_until_the_run_has_begun_and_all_have_them():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain()))
-    done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    lines = done.stdout.splitlines()
-    assert lines[0] == "settled True True", done.stdout
-    assert lines[1] == "waiting False False", done.stdout      # settled but not running: still repeating
-    assert lines[2] == "one running True False", done.stdout   # only the running one goes quiet
-    assert lines[3] == "ignored True", done.stdout             # and reads no digest after that
+    lines = script_lines(SCRIPT)
+    assert lines[0] == "settled True True", lines
+    assert lines[1] == "waiting False False", lines      # settled but not running: still repeating
+    assert lines[2] == "one running True False", lines   # only the running one goes quiet
+    assert lines[3] == "ignored True", lines             # and reads no digest after that

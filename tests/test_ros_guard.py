@@ -4,15 +4,10 @@ the graph already counts that writer. Without it (the coupling topics) that mome
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
-from ros_helpers import domain
+from ros_helpers import script_lines
 
 SCRIPT = """
 import time, rclpy
-from functools import partial
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from windtwin_ros.guard import ProducerGuard
@@ -47,12 +42,9 @@ rclpy.try_shutdown()
 
 
 def test_the_control_topics_guard_refuses_a_second_writer_before_its_matched_event():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain()))
-    done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    lines = done.stdout.splitlines()
-    assert lines[0] == "pinned True 1 True", done.stdout
-    assert lines[1] == "unhandled event 1 True", done.stdout  # the events alone would admit the message
-    assert lines[2] == "admitted by the events alone True", done.stdout
-    assert lines[3] == "admitted False", done.stdout
-    assert lines[4] == "intrusion 2 publishers on /wtg/wind/out in the graph", done.stdout
+    lines = script_lines(SCRIPT)
+    assert lines[0] == "pinned True 1 True", lines
+    assert lines[1] == "unhandled event 1 True", lines  # the events alone would admit the message
+    assert lines[2] == "admitted by the events alone True", lines
+    assert lines[3] == "admitted False", lines
+    assert lines[4] == "intrusion 2 publishers on /wtg/wind/out in the graph", lines
