@@ -185,10 +185,11 @@ def test_the_rotor_loads_its_compiled_step_when_built_and_keeps_its_state(specs)
     """In a fresh interpreter (numba's first call there is the costly one): no compiled rotor
     function is loaded before the model is built, both are after, and the state is the spec's.
     A rotor node paid that first call after its start barrier, with the other nodes waiting."""
+    import os
     import subprocess
     import sys
 
     done = subprocess.run([sys.executable, "-c", LOADED_AT_BUILD], capture_output=True, text=True,
-                          env={**__import__("os").environ, "WINDTWIN_KERNEL": "numba"}, timeout=300)
+                          env={**os.environ, "WINDTWIN_KERNEL": "numba"}, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["(0,", "0)", "(1,", "1)", "True"], done.stdout

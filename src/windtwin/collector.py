@@ -11,7 +11,7 @@ collector is on again for the run. A step makes almost no cyclic garbage (2 youn
 3000 steps of an offline run), so the run itself is not changed.
 
 Measured (docs/performance.md, "The collector at start-up"): `windtwin simulate --duration 3`
-1.64 -> 1.30 s from start to exit, median of 8 alternated runs.
+1.33 -> 1.06 s from start to exit, medians of 8 runs alternated with the tree before.
 
 `release()` is idempotent and does nothing when nobody held the collector, so any run may call
 it; a command that never reaches a run has its collector released by the command line before it

@@ -40,7 +40,6 @@ def main() -> NoReturn:
     the process with their worst exit status (`windtwin_ros.node.end_process`)."""
     from windtwin_ros.node import end_process
 
-    collector.hold()  # (the console script's way in: held from here)
     end_process(run_turbine())
 
 
