@@ -5,6 +5,10 @@ WINDTWIN_KERNEL switch."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -152,3 +156,26 @@ def test_the_plan_digest_holds_the_kernel(monkeypatch):
         digests[kernel] = plan.digest()
         assert plan.digest() == digests[kernel]
     assert digests["numpy"] != digests["numba"]
+
+
+def test_compiled_code_runs_without_importing_scipy_linalg_and_blas_stays_available():
+    """numba's BLAS probe is answered "no" at its set-up (`windtwin.compiled._without_blas_probe`):
+    a process that loads and runs a compiled aero function has not imported scipy.linalg, and a
+    numba function that does call BLAS (np.dot) still compiles and runs there afterwards."""
+    script = """
+import sys
+import numpy as np
+import windtwin.compiled
+jitted = windtwin.compiled.load("windtwin.aero.jitted")
+print("pairwise_sum:", jitted.pairwise_sum(np.arange(4.0)))
+print("scipy.linalg imported:", "scipy.linalg" in sys.modules)
+import numba
+dot = numba.njit(lambda a, b: np.dot(a, b))
+print("dot:", dot(np.arange(3.0), np.ones(3)))
+"""
+    env = dict(os.environ, WINDTWIN_KERNEL="numba")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "pairwise_sum: 6.0" in out.stdout
+    assert "scipy.linalg imported: False" in out.stdout
+    assert "dot: 3.0" in out.stdout

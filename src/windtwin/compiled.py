@@ -55,8 +55,36 @@ def load_numba():
             return None
         if not numba.config.CACHE_DIR:      # numba imported before us, without NUMBA_CACHE_DIR
             numba.config.CACHE_DIR = str(CACHE_DIR)
+        _without_blas_probe()
         _numba = numba
     return _numba or None
+
+
+# numba sets up its CPU target at the first compile or cache load, and that imports
+# `numba.np.arraymath`, whose `_check_blas` imports scipy.linalg whole (scipy.linalg.cython_blas)
+# only to learn whether np.correlate and np.convolve may call BLAS (numba 0.68.1, arraymath.py
+# `_HAVE_BLAS`, used nowhere else). That import took 0.26-0.28 s of the 0.54 s the target's set-up
+# took here, in every process that runs compiled code. windtwin's kernels call no BLAS, so the
+# probe is answered "no" by a module entry of None, which makes that one import fail at once
+# (Python's import system: a None in sys.modules halts the import); the entry is removed right
+# after, so whatever imports scipy.linalg later gets it, and numba's np.dot and np.linalg still
+# find BLAS then (they ask for it when they are compiled, `numba.np.linalg.ensure_blas`).
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+def _without_blas_probe() -> None:
+    """Import numba.np.arraymath with its BLAS probe answered "no" (see above), unless scipy.linalg
+    is already imported (then the probe costs nothing) or arraymath is."""
+    import sys
+
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    sys.modules[_BLAS_PROBE] = None
+    try:
+        importlib.import_module("numba.np.arraymath")
+    finally:
+        if sys.modules.get(_BLAS_PROBE, 0) is None:
+            del sys.modules[_BLAS_PROBE]
 
 
 def load(module: str):
