@@ -218,6 +218,52 @@ def test_the_codec_verifies_what_it_decoded_for_a_node(twin):
     assert type(twin.codec.inputs("controller", _payloads(twin, outputs), verify_for=controller)) is CheckedInputs
 
 
+def test_a_nodes_inputs_are_the_payloads_values_in_arrays_of_their_own(twin):
+    """inputs() joins the bytes of a node's inputs into one new array and hands each input a view
+    of it: the values are those the full CDR decoder reads by name, each input is writable, and
+    writing into one changes neither another input nor the payload."""
+    payloads = _payloads(twin)
+    for node in twin.wiring.node_names:
+        unit = twin.units[node]
+        u = twin.codec.inputs(node, payloads, verify_for=unit)
+        assert type(u) is CheckedInputs and set(u) == {p.name for p in unit.input_ports}
+        for port in unit.input_ports:
+            source = twin.wiring.input_source(node, port.name).source
+            topic = twin.wiring.topic_of(source[0])
+            msg = cdr.decode(topic.type, payloads[topic.name])
+            group, field = topic.port_fields()[source[1]][0]
+            if group is None:
+                expected = [msg["vector"][field]]
+            else:
+                names = group.expand(twin.codec.dims)
+                expected = [msg[field][msg["name"].index(name)] for name in names]
+            assert u[port.name].tolist() == expected, (node, port.name)
+        if len(u) > 1:
+            kept = {k: v.copy() for k, v in u.items()}
+            copies = {t: bytes(b) for t, b in payloads.items()}
+            first = next(iter(u))
+            u[first][...] = -1.0
+            assert all(np.array_equal(u[k], kept[k]) for k in u if k != first)
+            assert payloads == copies
+
+
+def test_finite_inputs_whose_sum_overflows_are_still_checked_finite(twin):
+    """The codec's check adds the decoded values up: a finite sum means all are finite; a sum that
+    is not finite is looked at entry by entry, so that finite values that overflow together
+    (1e308 twice) still come back checked, and one infinity does not."""
+    unit = twin.units["controller"]
+    outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
+    outputs["drivetrain"] = dict(outputs["drivetrain"], generator_speed=np.array([1e308]),
+                                 rotor_angle=np.array([1e308]))
+    with np.errstate(over="ignore"):
+        u = twin.codec.inputs("controller", _payloads(twin, outputs), verify_for=unit)
+    assert type(u) is CheckedInputs and u["generator_speed"][0] == 1e308
+    outputs["drivetrain"] = dict(outputs["drivetrain"], rotor_angle=np.array([np.inf]))
+    with np.errstate(over="ignore"):
+        u = twin.codec.inputs("controller", _payloads(twin, outputs), verify_for=unit)
+    assert type(u) is dict and u["rotor_angle"][0] == np.inf
+
+
 @pytest.fixture(scope="module")
 def chain_twin():
     """The paper's chain: its tower takes the sum of the three blade root forces."""

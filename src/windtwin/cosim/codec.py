@@ -76,7 +76,8 @@ class TopicLayout:
         probe_bytes = cdr.encode(self.type, probe)
         self.value_offsets = self._find_offsets(probe_bytes)
         # static pieces between the stamp and the value runs (for a byte-exact join)
-        self._static_check = self._static_regions()
+        self._static_pieces = [(a, b, self.template[a:b]) for a, b in self._static_regions()]
+        self._length = len(self.template)
         self._matched = (None, None)   # the last payload that matched, its slots (None: not viewed yet)
 
     # -- building the template ------------------------------------------------------------------
@@ -140,24 +141,28 @@ class TopicLayout:
         """The payload has this template's layout (same length and static bytes). The last
         payload that matched is remembered, so the several inputs read from one message
         compare it once."""
-        return self.slots(payload) is not None
+        matched, _ = self._matched    # one attribute: read and replaced whole
+        if payload is matched:
+            return True
+        if len(payload) != self._length:
+            return False
+        for a, b, static in self._static_pieces:
+            if payload[a:b] != static:
+                return False
+        if type(payload) is bytes:      # immutable: the same object keeps matching
+            self._matched = (payload, None)
+        return True
 
     def slots(self, payload: bytes) -> np.ndarray | None:
         """The payload after its header as float64 slots (a read-only view: the value at byte
         offset o is slot (o - 4) // 8) when it has the template's layout, else None."""
-        matched, slots = self._matched    # one attribute: read and replaced whole
-        if payload is matched:
-            if slots is None:
-                slots = self._view(payload)
-                self._matched = (payload, slots)
+        if not self.matches(payload):
+            return None
+        matched, slots = self._matched
+        if matched is payload and slots is not None:
             return slots
-        if len(payload) != len(self.template):
-            return None
-        t = self.template
-        if not all(payload[a:b] == t[a:b] for a, b in self._static_check):
-            return None
         slots = self._view(payload)
-        if type(payload) is bytes:      # immutable: the same object keeps matching
+        if type(payload) is bytes:
             self._matched = (payload, slots)
         return slots
 
@@ -180,6 +185,48 @@ class _Encoder:
                  value_slots: np.ndarray):
         self.layout, self.span, self.stamp_at = layout, span, stamp_at
         self.pieces, self.value_slots = pieces, value_slots
+
+
+class _Decoder:
+    """One node's inputs from the payloads it reads. `plan` has a row per input port (port, topic,
+    layout, field, first slot, slot end, entry names, reduce); `unit` is the node's unit when every
+    input has its port's size (else None: the unit's own check says which does not).
+
+    The inputs taken as they are (no sum) are the bytes of their values joined into one new
+    array per call, a run of consecutive values of a payload at a time (`gathers`: topic, layout,
+    byte start and end of the run), and each such input is a view of that array (`views`: port,
+    start, end).
+    An input that sums entries (`sums`) is an array of its own. None of `gathers` when an input
+    takes one entry of a group of several (its port's size is wrong; the one-by-one path serves it).
+    """
+
+    def __init__(self, plan: list, unit):
+        self.plan, self.unit = plan, unit
+        self.views, self.sums, runs = [], [], []
+        size = 0
+        for port, topic, layout, _fld, lo, hi, _names, reduce in plan:
+            if reduce == "sum":
+                self.sums.append((port, topic, layout, lo, hi))
+                continue
+            start, end = STAMP_OFFSET + 8 * lo, STAMP_OFFSET + 8 * hi     # the input's bytes in the payload
+            if runs and runs[-1][0] == topic and runs[-1][3] == start:     # continues the last run
+                runs[-1][3] = end
+            else:
+                runs.append([topic, layout, start, end])
+            self.views.append((port, size, size + hi - lo))
+            size += hi - lo
+        self.size = size
+        self.gathers = [tuple(r) for r in runs] if unit is not None else None
+
+    def finite(self, values: np.ndarray, u: Mapping[str, np.ndarray]) -> bool:
+        """Every decoded value finite. A finite sum says so at once (an infinity or a NaN among
+        the addends makes the sum infinite or NaN); a sum that is not finite is looked at entry
+        by entry, since finite values can overflow to infinity together."""
+        total = float(np.add.reduce(values)) if self.size else 0.0
+        for port, *_ in self.sums:
+            total += u[port][0]
+        return math.isfinite(total) or (bool(np.isfinite(values).all())
+                                        and all(math.isfinite(u[port][0]) for port, *_ in self.sums))
 
 
 class TopicCodec:
@@ -275,9 +322,9 @@ class TopicCodec:
         return cdr.decode(topic.type, self.encode(node, outputs, stamp_ns))
 
     # -- decoding ---------------------------------------------------------------------------
-    def _decoder(self, node: str, unit):
-        """(input port, topic, its layout, field, first slot, slot end, entry names, reduce) per input of
-        `node`: where its values are in the payload's float64 slots (`TopicLayout.slots`)."""
+    def _decoder(self, node: str, unit) -> "_Decoder":
+        """Where each input of `node` is in the float64 slots of the payloads it reads
+        (`TopicLayout.slots`), and where it goes in the one array its inputs are views of."""
         plan = []
         for port in unit.input_ports:
             c = self.wiring.input_source(node, port.name)
@@ -296,12 +343,12 @@ class TopicCodec:
             plan.append((port.name, topic.name, layout, fld, slot, slot + take, names, c.reduce))
         sized = all(p.size == (1 if reduce == "sum" else hi - lo)
                     for (_, _, _, _, lo, hi, _, reduce), p in zip(plan, unit.input_ports))
-        return plan, unit if sized else None
+        return _Decoder(plan, unit if sized else None)
 
     def inputs(self, node: str, payloads: Mapping[str, bytes], checked: bool = False,
                verify_for=None) -> dict[str, np.ndarray]:
         """Input ports of `node` from the payloads (topic -> bytes) of the topics it reads: each
-        a new float64 array.
+        a float64 array of its own (views of one new array, which nothing else holds).
 
         checked=True: the caller vouches that the payloads are this codec's own encodings of
         values it found finite (`all_finite`; the offline master does). The inputs then come
@@ -310,29 +357,52 @@ class TopicCodec:
         dict, which the unit checks as usual.
 
         verify_for=unit: payloads from outside (a ROS node's). The codec checks what it decoded
-        with one isfinite over all of it; when every value is finite and every input has its
-        port's size, the inputs come back as `CheckedInputs` for `unit`. Otherwise they come
-        back as a plain dict, and the unit's own check names the port and the entry.
+        (one sum over all of it, `_Decoder.finite`); when every value is finite and every input
+        has its port's size, the inputs come back as `CheckedInputs` for `unit`. Otherwise they
+        come back as a plain dict, and the unit's own check names the port and the entry.
         """
-        plan, unit = self._decoders[node]
+        dec = self._decoders[node]
         mark = None     # the unit the inputs come back checked for
-        if unit is not None:    # (None: some input's size is not its port's; the unit's check says which)
-            mark = verify_for if verify_for is not None else unit if checked else None
+        if dec.unit is not None:    # (None: some input's size is not its port's; the unit's check says which)
+            mark = verify_for if verify_for is not None else dec.unit if checked else None
         u = CheckedInputs(mark) if mark is not None else {}
+        if not dec.plan:
+            return u
+        if dec.gathers is not None:
+            pieces = []
+            for topic, layout, start, end in dec.gathers:
+                payload = payloads[topic]
+                if not layout.matches(payload):     # not the template's layout: entries looked up by name
+                    return self._inputs_by_name(dec, payloads, u)
+                pieces.append(payload[start:end])
+            values = np.frombuffer(bytearray().join(pieces), dtype=_F8)     # one new (writable) array
+            for port, at, end in dec.views:
+                u[port] = values[at:end]
+            for port, topic, layout, lo, hi in dec.sums:
+                u[port] = np.array([float(np.add.reduce(layout.slots(payloads[topic])[lo:hi]))])
+            if mark is None:
+                return u
+            if verify_for is not None:
+                finite = dec.finite(values, u)
+            else:   # the payloads' values are known finite: only a sum can have overflowed
+                finite = all(math.isfinite(u[port][0]) for port, *_ in dec.sums)
+            return u if finite else dict(u)
+        return self._inputs_by_name(dec, payloads, u)
+
+    def _inputs_by_name(self, dec: "_Decoder", payloads: Mapping[str, bytes], u: dict) -> dict[str, np.ndarray]:
+        """The inputs one by one, each a copy: a payload whose layout is not the template's has
+        its entries looked up by name (`_by_name`), the others are sliced."""
         fallback: dict[str, dict] = {}
-        for port, topic, layout, fld, lo, hi, names, reduce in plan:
+        for port, topic, layout, fld, lo, hi, names, reduce in dec.plan:
             payload = payloads[topic]
             slots = layout.slots(payload)
             values = slots[lo:hi] if slots is not None else self._by_name(topic, payload, fld, names, hi - lo,
                                                                            fallback)
             if reduce == "sum":
-                total = float(np.add.reduce(values))   # np.sum without its wrapper
-                u[port] = np.array([total])
-                if not math.isfinite(total) and type(u) is CheckedInputs:
-                    u = dict(u)
+                u[port] = np.array([float(np.add.reduce(values))])   # np.sum without its wrapper
             else:
                 u[port] = values.copy()
-        if verify_for is not None and type(u) is CheckedInputs and not entries_finite(list(u.values())):
+        if type(u) is CheckedInputs and not entries_finite(list(u.values())):
             u = dict(u)
         return u
 

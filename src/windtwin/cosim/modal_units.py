@@ -70,10 +70,13 @@ class _ModalUnit(Subsystem):
         self.held = {p.name: np.zeros(p.size) for p in self.input_ports}
         for name, value in (held or {}).items():
             self.held[name] = np.array(value, dtype=float).reshape(self.held[name].shape)
+        self.held_vector = self._pack(self.held)
 
     def _hold(self, u) -> None:
-        """Hold the inputs u (port -> array) over the coming step."""
+        """Hold the inputs u (port -> array) over the coming step; `held_vector` is them as the
+        model's input vector (packed once: the step and the outputs read it)."""
         self.held = {p.name: np.asarray(u[p.name], dtype=float).copy() for p in self.input_ports}
+        self.held_vector = self._pack(self.held)
 
     def _gather_rows(self) -> None:
         """From `self._rows` (port -> output rows of the model): the rows in port order, taken
@@ -175,23 +178,22 @@ class ModalRotorUnit(_ModalUnit):
 
     def outputs(self, ahead: float | None = None):
         """Outputs at the step's end (the azimuth turned by h; `ahead` seconds if given)."""
-        u = self.held
-        signals = self._signals(u, self.model.h if ahead is None else ahead)
-        return self._unpack(self.model.output_at(*signals, self._pack(u)))
+        signals = self._signals(self.held, self.model.h if ahead is None else ahead)
+        return self._unpack(self.model.output_at(*signals, self.held_vector))
 
     def do_step(self, t_ns, h_ns, u):
         """Step with the inputs extrapolated linearly from the last two samples (module
         docstring): from u(t_k) to u(t_k) + (u(t_k) - u(t_k-1)) over the step."""
         self.check_inputs(t_ns, u)
-        previous = self._pack(self.held)
+        previous = self.held_vector
         self._hold(u)
-        now = self._pack(self.held)
+        now = self.held_vector
         self.model.step_at(*self._signals(self.held, 0.5 * h_ns * NS), now, now - previous)
 
     def trim(self, u) -> None:
         """The blades' equilibrium under these inputs with the signals frozen at their values."""
         self._hold(u)
-        self.model.equilibrium(self.model.matrix(*self._signals(self.held, 0.0)), self._pack(self.held))
+        self.model.equilibrium(self.model.matrix(*self._signals(self.held, 0.0)), self.held_vector)
 
 
 class ModalTowerUnit(_ModalUnit):
@@ -247,7 +249,7 @@ class ModalTowerUnit(_ModalUnit):
         return vector
 
     def outputs(self):
-        out = self._unpack(self.model.output_unmodulated(self._pack(self.held)))
+        out = self._unpack(self.model.output_unmodulated(self.held_vector))
         out["TwrBsMyt"] = out["TwrBsMyt"] + self.held["base_moment_y"]
         out["TwrBsMxt"] = out["TwrBsMxt"] + self.held["base_moment_x"]
         out["tower_displacement"] = self.model.x[self._q]
@@ -257,8 +259,8 @@ class ModalTowerUnit(_ModalUnit):
     def do_step(self, t_ns, h_ns, u):
         self.check_inputs(t_ns, u)
         self._hold(u)
-        self.model.step_unmodulated(self._pack(self.held))
+        self.model.step_unmodulated(self.held_vector)
 
     def trim(self, u) -> None:
         self._hold(u)
-        self.model.equilibrium(self.K, self._pack(self.held))
+        self.model.equilibrium(self.K, self.held_vector)
