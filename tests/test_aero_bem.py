@@ -209,6 +209,9 @@ def test_bad_inputs_name_the_field(nrel):
         (dict(wind=8.0, omega=1.0, pitch=0.0, rho=-1.0), "rho"),
         (dict(wind=8.0, omega=1.0, pitch=0.0, v_struct=np.zeros((3, 2))), "v_struct"),
         (dict(wind=8.0, omega=1.0, pitch=0.0, v_struct=np.full((3, 3), np.nan)), "v_struct"),
+        # a wind per station (broadcast over the stations): any NaN, infinity or negative entry
+        *[(dict(wind=np.array([[8.0], [bad], [8.0]]), omega=1.0, pitch=0.0), "wind")
+          for bad in (np.nan, np.inf, -np.inf, -0.5)],
     ]:
         with pytest.raises(InputError) as err:
             nrel.solve(**kwargs)

@@ -47,6 +47,7 @@ convergence", Wind Energy 17:1327-1345.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -180,7 +181,7 @@ def finite_scalar(name: str, value, expected: str) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise InputError(name, value, expected) from None
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise InputError(name, value, expected)
     return x
 
@@ -336,7 +337,8 @@ class StationKernel:
                 U = np.broadcast_to(wind, self.shape)
             except ValueError:
                 raise InputError("wind", f"shape {wind.shape}", expected) from None
-        if not np.isfinite(U).all() or (U < 0).any():
+        # two reductions for both checks: a NaN makes the minimum NaN, an infinity the maximum
+        if not (U.min() >= 0.0 and U.max() < math.inf):
             raise InputError("wind", "non-finite or negative entry", expected)
         return U
 
@@ -367,7 +369,7 @@ class StationKernel:
             v = np.full(shape, float(v))
         elif v.shape != shape:
             raise InputError("v_struct", f"shape {v.shape}", f"a scalar or shape {shape} (n_blades, n_elements)")
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise InputError("v_struct", "non-finite entry", "finite velocities (m/s)")
         return v
 

@@ -306,10 +306,10 @@ class CompiledStep:
         j = self.jitted
         rows = {name: out[row] for name, row in self._rows.items()}
         station_converged = out[j.OUT_CONVERGED] != 0.0
+        s = scalars.tolist()        # Python floats, one call
         return BEMResult(
-            element_force=elements[0], torque=float(scalars[j.SC_TORQUE]), thrust=float(scalars[j.SC_THRUST]),
-            power=float(scalars[j.SC_POWER]), cp=float(scalars[j.SC_CP]), ct=float(scalars[j.SC_CT]),
-            cq=float(scalars[j.SC_CQ]), tsr=float(scalars[j.SC_TSR]), converged=bool(station_converged.all()),
+            element_force=elements[0], torque=s[j.SC_TORQUE], thrust=s[j.SC_THRUST], power=s[j.SC_POWER],
+            cp=s[j.SC_CP], ct=s[j.SC_CT], cq=s[j.SC_CQ], tsr=s[j.SC_TSR], converged=bool(station_converged.all()),
             r=self.unsteady.kernel.rotor.r.copy(), station_converged=station_converged,
             element_inplane_force=elements[1], element_torque=elements[2], v_rel=elements[3],
-            wind=float(scalars[j.SC_WIND]), omega=op.omega, pitch=op.pitch, rho=op.rho, **rows)
+            wind=s[j.SC_WIND], omega=op.omega, pitch=op.pitch, rho=op.rho, **rows)
