@@ -139,6 +139,27 @@ def test_the_compiled_oye_step_agrees_with_numpy(bems):
     assert u0.stats["quasi_steady_stations"] > 0          # stations where the filtered factors do not hold
 
 
+def test_a_step_for_its_loads_only_gives_the_loads_of_the_full_result(bems):
+    """`UnsteadyBEM.step(..., loads_only=True)` (the twin's aero unit): the compiled warm step
+    returns its element forces, torque and thrust without the BEMResult of every station, bit for
+    bit those of the full result; a step that needs the cold search still returns a BEMResult."""
+    full, lean = (UnsteadyBEM(bems[1], "oye") for _ in range(2))
+    rng = np.random.default_rng(3)
+    ops = _unsteady_ops(bems[1].kernel, rng)
+    full.start(ops[0])
+    lean.start(ops[0])
+    kinds = set()
+    for op in ops[1:]:
+        r0, r1 = full.step(op, 0.01), lean.step(op, 0.01, loads_only=True)
+        kinds.add(type(r1).__name__)
+        for name in ("element_force", "element_inplane_force"):
+            assert np.array_equal(getattr(r0, name), getattr(r1, name)), name
+        assert (r0.torque, r0.thrust) == (r1.torque, r1.thrust)
+        assert np.array_equal(full.state_vector(), lean.state_vector())
+    assert kinds == {"RotorLoads", "BEMResult"}       # warm steps lean, cold hand-offs full
+    assert full.solver.stats == lean.solver.stats
+
+
 def test_the_compiled_station_wind_agrees_with_numpy(bems):
     rotor = bems[0].rotor
     for shear, tower in ((0.2, True), (0.14, False), (0.0, True)):

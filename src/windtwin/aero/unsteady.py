@@ -147,15 +147,18 @@ class UnsteadyBEM:
         self.states = AeroStates(inflow, airfoil)
         return self._result(op, args, self.states, lambda: qs)
 
-    def step(self, op: OperatingPoint, h: float, held_wind: OperatingPoint | None = None) -> BEMResult:
+    def step(self, op: OperatingPoint, h: float, held_wind: OperatingPoint | None = None,
+             loads_only: bool = False) -> BEMResult | RotorLoads:
         """Advance the states over h with op held; the loads at the new states (module docstring).
         held_wind (`oye_aerodyn5` only; ignored otherwise): op with the previous step's wind,
-        given when the wind changed."""
+        given when the wind changed. loads_only: the caller reads only the element forces, the
+        torque and the thrust, so the compiled step may return them as `RotorLoads` (the other
+        paths return a BEMResult, which has the same four fields)."""
         self.stats["steps"] += 1
         if not (self.inflow or self.airfoil):
             return self._stateless(op)
         if self._compiled is not None and self.solver.started:
-            return self._compiled.step(op, h)
+            return self._compiled.step(op, h, loads_only)
         held = None
         if held_wind is not None and self.holds_wind and self._held_factors is not None:
             held = self.kernel.inflow(held_wind)         # first: op's Reynolds numbers stay set
@@ -254,6 +257,16 @@ class UnsteadyBEM:
             return self._result(op, args, AeroStates(None, None), lambda: qs, qs)
 
 
+class RotorLoads(NamedTuple):
+    """What a step's loads are to a caller that reads only them (`UnsteadyBEM.step(...,
+    loads_only=True)`): the fields of `BEMResult` of the same names."""
+
+    element_force: np.ndarray            # (n_blades, n_elements) N, + downwind
+    element_inplane_force: np.ndarray    # (n_blades, n_elements) N, in the direction of rotation
+    torque: float                        # N m on the low-speed shaft
+    thrust: float                        # N along the shaft
+
+
 class CompiledStep:
     """`UnsteadyBEM.step` with Oye's dynamic inflow and static polars as one call of
     `aero.jitted.aero_step` (WINDTWIN_KERNEL=numba): inflow, warm solve, flow, Oye's update and
@@ -274,7 +287,7 @@ class CompiledStep:
         self._rows = {name: getattr(self.jitted, "OUT_" + name.upper())
                       for name in ("a", "ap", "alpha", "phi", "cl", "cd", "fn", "ft", "F", "W")}
 
-    def step(self, op: OperatingPoint, h: float) -> BEMResult:
+    def step(self, op: OperatingPoint, h: float, loads_only: bool = False) -> BEMResult | RotorLoads:
         u, solver, kernel = self.unsteady, self.unsteady.solver, self.unsteady.kernel
         j = self.jitted
         field = isinstance(op.wind, np.ndarray)
@@ -300,6 +313,8 @@ class CompiledStep:
         solver.keep(args, phi, segment, gains, self._ok)
         u.states = AeroStates(InflowState(reduced, induced), None)
         u.stats["quasi_steady_stations"] += int(scalars[j.SC_IRREGULAR])
+        if loads_only:      # the BEMResult of every station's figures took 10-16 us a step to build
+            return RotorLoads(elements[0], elements[1], float(scalars[j.SC_TORQUE]), float(scalars[j.SC_THRUST]))
         return self._result(op, scalars, out, elements)
 
     def _result(self, op: OperatingPoint, scalars, out, elements) -> BEMResult:

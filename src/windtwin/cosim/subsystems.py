@@ -318,7 +318,7 @@ class AeroUnit(Subsystem):
                 t_last = t if wind[0] is None else self._last_wind[0]
                 held = self._operating_point({**u, "wind_speed": np.array([self._last_wind[1]])}, t_last)
             self._last_wind = wind
-        self._y = self._pack(self.dynamics.step(op, h_ns * NS, held))
+        self._y = self._pack(self.dynamics.step(op, h_ns * NS, held, loads_only=True))
 
     # -- the continuous form, with its own warm solver: the reference must not share the twin's
     def _reference(self):
