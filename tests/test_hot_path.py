@@ -5,6 +5,8 @@ exactly as the plain code did."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -255,8 +257,10 @@ def test_finite_inputs_whose_sum_overflows_are_still_checked_finite(twin):
     outputs = {n: twin.units[n].outputs() for n in twin.wiring.node_names}
     outputs["drivetrain"] = dict(outputs["drivetrain"], generator_speed=np.array([1e308]),
                                  rotor_angle=np.array([1e308]))
-    with np.errstate(over="ignore"):
-        u = twin.codec.inputs("controller", _payloads(twin, outputs), verify_for=unit)
+    payloads = _payloads(twin, outputs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # the check's own sum overflows without a warning
+        u = twin.codec.inputs("controller", payloads, verify_for=unit)
     assert type(u) is CheckedInputs and u["generator_speed"][0] == 1e308
     outputs["drivetrain"] = dict(outputs["drivetrain"], rotor_angle=np.array([np.inf]))
     with np.errstate(over="ignore"):
@@ -280,6 +284,22 @@ def test_a_sum_that_overflows_is_left_to_the_units_check(chain_twin):
     assert type(u) is dict and u["top_force"][0] == np.inf
     with pytest.raises(SimulationError, match="top_force.*not finite"):
         twin.units["tower"].do_step(0, twin.step_ns, u)
+
+
+def test_a_summed_input_from_a_payload_of_another_layout_is_read_by_name(chain_twin):
+    """The chain's tower sums the three blade root forces: from a payload whose layout is not the
+    template's (another frame id) the sum is read by entry name and comes out the same."""
+    twin = chain_twin
+    payloads = _payloads(twin)
+    before = twin.codec.inputs("tower", payloads, verify_for=twin.units["tower"])
+    rotor_topic = twin.wiring.topic_of("rotor")
+    msg = cdr.decode(rotor_topic.type, payloads[rotor_topic.name])
+    msg["header"]["frame_id"] += "_moved"
+    moved = cdr.encode(rotor_topic.type, msg)
+    assert not twin.codec.layouts[rotor_topic.name].matches(moved)
+    after = twin.codec.inputs("tower", dict(payloads, **{rotor_topic.name: moved}), verify_for=twin.units["tower"])
+    assert type(after) is CheckedInputs and set(after) == set(before)
+    assert all(np.array_equal(after[k], before[k]) for k in before)
 
 
 # -- the bond audit of a scalar bond ------------------------------------------------------------

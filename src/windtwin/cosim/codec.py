@@ -222,9 +222,8 @@ class _Decoder:
         """Every decoded value finite. A finite sum says so at once (an infinity or a NaN among
         the addends makes the sum infinite or NaN); a sum that is not finite is looked at entry
         by entry, since finite values can overflow to infinity together."""
-        total = float(np.add.reduce(values)) if self.size else 0.0
-        for port, *_ in self.sums:
-            total += u[port][0]
+        # Python floats: a sum that overflows is an infinity, without numpy's overflow warning
+        total = sum(values.tolist()) + sum(float(u[port][0]) for port, *_ in self.sums)
         return math.isfinite(total) or (bool(np.isfinite(values).all())
                                         and all(math.isfinite(u[port][0]) for port, *_ in self.sums))
 
@@ -379,7 +378,10 @@ class TopicCodec:
             for port, at, end in dec.views:
                 u[port] = values[at:end]
             for port, topic, layout, lo, hi in dec.sums:
-                u[port] = np.array([float(np.add.reduce(layout.slots(payloads[topic])[lo:hi]))])
+                slots = layout.slots(payloads[topic])
+                if slots is None:
+                    return self._inputs_by_name(dec, payloads, u)
+                u[port] = np.array([float(np.add.reduce(slots[lo:hi]))])
             if mark is None:
                 return u
             if verify_for is not None:
