@@ -224,8 +224,11 @@ class _Decoder:
         by entry, since finite values can overflow to infinity together."""
         # Python floats: a sum that overflows is an infinity, without numpy's overflow warning
         total = sum(values.tolist()) + sum(float(u[port][0]) for port, *_ in self.sums)
-        return math.isfinite(total) or (bool(np.isfinite(values).all())
-                                        and all(math.isfinite(u[port][0]) for port, *_ in self.sums))
+        return math.isfinite(total) or (bool(np.isfinite(values).all()) and self.sums_finite(u))
+
+    def sums_finite(self, u: Mapping[str, np.ndarray]) -> bool:
+        """Every summed input finite (a sum of finite entries can overflow)."""
+        return all(math.isfinite(u[port][0]) for port, *_ in self.sums)
 
 
 class TopicCodec:
@@ -387,7 +390,7 @@ class TopicCodec:
             if verify_for is not None:
                 finite = dec.finite(values, u)
             else:   # the payloads' values are known finite: only a sum can have overflowed
-                finite = all(math.isfinite(u[port][0]) for port, *_ in dec.sums)
+                finite = dec.sums_finite(u)
             return u if finite else dict(u)
         return self._inputs_by_name(dec, payloads, u)
 
