@@ -69,6 +69,10 @@ def _register_up(sub) -> None:
     p.add_argument("--config", help="run configuration YAML (default: the embedded default)")
     p.add_argument("--layout", default="processes", choices=("processes", "turbines", "single"),
                    help="one process per node, one process per turbine, or every node in this process")
+    p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                   help="nodes that share a process exchange their payloads through DDS too (by default "
+                        "they hand them over in memory and publish them to DDS for the rest, as rclcpp's "
+                        "intra-process communication does)")
     p.add_argument("--namespace", help="namespace of the turbine (default: the config's, /wt1)")
     p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
     p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
@@ -219,7 +223,8 @@ def run_up(args) -> int:
         record=args.record, turbines=args.turbines, domain_id=args.domain_id, timeout_s=args.timeout,
         overwrite=args.overwrite, use_sim_time=args.use_sim_time, twin_factory=args.twin_factory,
         clock_topic=args.clock_topic, drive=parse_drive(args.drive), waits=waits,
-        start_epoch=_start_epoch(args.start_epoch), progress=Progress("up", enabled=args.progress))
+        start_epoch=_start_epoch(args.start_epoch), intra_process=args.intra_process,
+        progress=Progress("up", enabled=args.progress))
     return summary.exit_code
 
 

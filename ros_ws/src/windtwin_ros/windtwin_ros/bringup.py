@@ -378,7 +378,7 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         timeout_s: float = 2.0, startup_timeout_s: float = 60.0, twin_factory: str = "",
         drive: dict[str, str] | None = None, overwrite: bool = False, use_sim_time: bool = False,
         clock_topic: str = CLOCK_TOPIC, waits: Waits | None = None, start_epoch: int | None = None,
-        progress=None, echo=print) -> Summary:
+        intra_process: bool = True, progress=None, echo=print) -> Summary:
     """Bring the twin up, run it to the end (or a fault, or SIGINT), stop it; returns the Summary.
 
     config: a YAML path, a mapping, a RunConfig or None (the embedded default); see `plan_turbines`.
@@ -388,7 +388,9 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
     clock_topic: where the first turbine's pacing node publishes simulated time ("" for none).
     waits: what the first step waits for besides the twin (`Waits`: subscribers, named nodes, paused).
     start_epoch: log time of stamp 0 in the recording, ns since 1970 (default: the configuration's
-    `outputs.start_epoch`, else 0). progress: a `windtwin.progress.Progress` told the steps done.
+    `outputs.start_epoch`, else 0). intra_process: nodes of a turbine that share a process hand
+    their payloads over in memory and to DDS for the rest (`windtwin_ros.intra`); False sends
+    every payload through DDS only. progress: a `windtwin.progress.Progress` told the steps done.
     Exit status (Summary.exit_code): 0 done, 2 refused (the domain already has another clock or
     this twin), 3 an input rejected, 4 a node missing or stalled, 5 tampered with (a foreign
     publisher on a twin topic), 6 recording failed (disk full, file too large), 130 interrupted.
@@ -450,6 +452,13 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
             old_handlers[sig] = signal.signal(sig, lambda s, _f: stopping.append(signal.Signals(s).name))
     executor = make_executor(context)
     executor.add_node(supervisor.node)
+    intra = None
+    if intra_process:
+        from windtwin_ros.intra import IntraProcess
+
+        intra = IntraProcess(executor, [absolute(ns, f"{role}_drive" if role in drive else role)
+                                        for ns, plan in turbine_plans for role in plan.wiring_table().node_names
+                                        if layout == "single" or role in drive])
     recorder = None
     coupling: list[str] = []        # the recorded coupling topics, for the final drain
     children: dict[str, subprocess.Popen] = {}
@@ -497,9 +506,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
                 if twin is None:
                     twin, digest = plan.twin(), plan.digest()
                 local_nodes.append(_local_node(role, ns, twin, dict(settings, plan_digest=digest), drive_bags.get(role),
-                                               context, drive_topics.get(role)))
+                                               context, drive_topics.get(role), intra))
             if grouped:
-                children[absolute(ns, TURBINE_PROCESS)] = _spawn_turbine(ns, grouped, plan.to_bytes(), env)
+                children[absolute(ns, TURBINE_PROCESS)] = _spawn_turbine(ns, grouped, plan.to_bytes(), env,
+                                                                         intra_process)
         phases.mark("spawned", f"{len(children)} node processes, {len(local_nodes)} nodes in this process")
         collector.release()  # the plans and this process's nodes are built (windtwin.collector)
         for node in local_nodes:
@@ -569,6 +579,9 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         ended = all(p.poll() == 0 for p in children.values()) and \
             all(n.future.done() and n.exit_code == 0 for n in local_nodes)
         _stop_children(children)
+        for node in local_nodes:    # the nodes of this process would step on through the drain
+            if not node.future.done():
+                node.stop(f"stopped by {stopping[0]}" if stopping else "stopped by the bring-up")
         complete = None
         if recorder is not None and supervisor.steps_stamp >= total * step_ns:
             def short() -> list[str]:       # coupling topics without every stamp of the run yet
@@ -846,7 +859,7 @@ class _Phases:
             self.mark("discovered", f"{len(expected)} twin nodes in the graph")
 
 
-def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
+def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None, intra=None):
     from windtwin_ros.node import LockstepNode
 
     stepper = None
@@ -862,7 +875,8 @@ def _local_node(role, ns, twin, settings, drive_bag, context, drive_topic=None):
         stepper = LiveStepper(twin, role, drive_topic)
         name = f"{role}_drive"
     settings = dict(settings, role=role)
-    return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context)
+    return LockstepNode(name, namespace=ns, parameters=settings, twin=twin, stepper=stepper, context=context,
+                        intra=intra)
 
 
 def node_arguments(ns: str, role: str, settings: dict) -> list[str]:
@@ -906,10 +920,11 @@ def _start(cmd: list[str], stdin_bytes: bytes, env: dict, what: str) -> subproce
 TURBINE_PROCESS = "turbine"  # name of a turbine's process in messages: node /wt3/turbine exited ...
 
 
-def _spawn_turbine(ns: str, nodes: dict[str, dict], plan_bytes: bytes, env: dict) -> subprocess.Popen:
+def _spawn_turbine(ns: str, nodes: dict[str, dict], plan_bytes: bytes, env: dict,
+                   intra_process: bool = True) -> subprocess.Popen:
     """The process of one turbine (`windtwin_ros.turbine_process`): its nodes' settings as a line of
     JSON, then the plan, on its stdin."""
-    header = json.dumps({"namespace": ns, "nodes": nodes}).encode() + b"\n"
+    header = json.dumps({"namespace": ns, "nodes": nodes, "intra_process": intra_process}).encode() + b"\n"
     return _start([sys.executable, "-m", "windtwin_ros.turbine_process"], header + plan_bytes, env, ns)
 
 

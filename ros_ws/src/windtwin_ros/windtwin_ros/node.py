@@ -79,10 +79,36 @@ def make_executor(context=None):
 
 def spin_for(executor, seconds: float, until: Future | None = None) -> None:
     """Run the executor's callbacks for `seconds` in one call (less if `until` completes first).
+
     A spin_once per callback returns to Python for each of them: in one process of six nodes
     that is 17 callbacks a step, about 10 us each of the loop's own Python and the executor's
-    re-entry (2026-12-24)."""
-    executor.spin_until_future_complete(until if until is not None else Future(), timeout_sec=seconds)
+    re-entry (2026-12-24). One spin_until_future_complete does not keep its timeout while
+    callbacks keep coming, though (rclpy 7.1.6's EventsExecutor): under a stream of them a
+    timeout of 0.01 s returned after 1.2-2 s, and `up --layout single` ran a whole 300 s run
+    before its loop saw a SIGINT (2026-12-25). So a timer of a node the executor holds ends
+    the slice: under the same stream the call returned after 10-11 ms."""
+    if until is not None and until.done():
+        return
+    nodes = executor.get_nodes()
+    if not nodes:
+        executor.spin_until_future_complete(until if until is not None else Future(), timeout_sec=seconds)
+        return
+    end = time.perf_counter() + seconds
+    sliced = Future()
+
+    def tick():
+        if not sliced.done() and (time.perf_counter() >= end or (until is not None and until.done())):
+            sliced.set_result(None)
+
+    timer = nodes[0].create_timer(min(seconds, SLICE_TICK_S), tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        executor.spin_until_future_complete(sliced, timeout_sec=seconds)
+    finally:
+        timer.cancel()
+        nodes[0].destroy_timer(timer)
+
+
+SLICE_TICK_S = 0.01  # how often a `spin_for` slice looks at its end and at `until`
 
 
 class LockstepNode(Node):
@@ -91,11 +117,13 @@ class LockstepNode(Node):
     stepper: what computes the steps (default: the subsystem through the topic codec,
     `windtwin_ros.twin_io.TwinStepper`); a replayer passes one that plays a bag instead.
     `future` completes when the node is done; `exit_code` says how it ended.
+    intra: the process's `windtwin_ros.intra.IntraProcess` when it holds other nodes of the
+    turbine: the inputs they produce are read from it, not through DDS subscriptions.
     """
 
     def __init__(self, node_name: str = "twin_node", *, namespace: str | None = None,
                  parameters: dict | None = None, twin=None, stepper=None, context=None,
-                 cli_args: list[str] | None = None):
+                 cli_args: list[str] | None = None, intra=None):
         overrides = [Parameter(k, value=v) for k, v in (parameters or {}).items()]
         super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
                          parameter_overrides=overrides, allow_undeclared_parameters=True,
@@ -129,7 +157,9 @@ class LockstepNode(Node):
         self.lockstep = Lockstep(stepper, self.waits, twin.step_ns, twin.n_steps, self.pace)
         self.producers = {t.name: t.producer for t in wiring.topics}
         self.n_nodes = len(wiring.nodes)
-        self.consumers = {own.name: wiring.readers(own.name)}
+        self.intra = intra
+        # the twin readers of this node's topic that are not in this process (those match over DDS)
+        self.consumers = {own.name: [r for r in wiring.readers(own.name) if not self._in_process(r)]}
         self.supervised = bool(p["supervised"])
         extra = int(p["extra_subscribers"])
         side = extra + (1 if p["supervised"] else 0)
@@ -139,8 +169,14 @@ class LockstepNode(Node):
         self.expected = {own.name: len(self.consumers[own.name]) + extra + (1 if p["supervised"] and p["pacer"] else 0)}
         self.input_guards: dict[str, ProducerGuard] = {}
         self.subs = []
+        self._local_readers = []  # this node's callbacks on `intra`
         for topic, type_name in self.wait_types.items():
             producer = self.producers[topic]
+            if self._in_process(producer):
+                reader = partial(self._on_local_payload, topic)
+                intra.subscribe(self._full(topic), reader)
+                self._local_readers.append(reader)
+                continue
             guard = ProducerGuard(self._full(topic), self.ns, (producer, f"{producer}_drive"), node=self)
             events = SubscriptionEventCallbacks(matched=partial(self._on_matched, guard))
             guard.subscription = self.create_subscription(message_class(type_name), topic,
@@ -182,6 +218,15 @@ class LockstepNode(Node):
         self._complete_since = None     # when graph_missing() last became empty
         self._barrier_timer = self.create_timer(0.005, self._check_barrier, clock=steady)
         self._watchdog = self.create_timer(0.1, self._check_stall, clock=steady)
+
+    def _in_process(self, role: str) -> bool:
+        """The node of `role` (or its replayer) is in this process, on `intra`."""
+        return self.intra is not None and self.intra.holds(self.ns, (role, f"{role}_drive"))
+
+    def destroy_node(self):
+        if self.intra is not None:
+            self.intra.unsubscribe(self._local_readers)
+        return super().destroy_node()
 
     def _check_role(self, wiring) -> None:
         if self.role not in wiring.node_names:
@@ -296,6 +341,11 @@ class LockstepNode(Node):
         if not guard.admit():
             self._tampered(guard)
             return
+        self._on_local_payload(topic, payload)
+
+    def _on_local_payload(self, topic: str, payload: bytes) -> None:
+        """A payload admitted, or one from a node of this process (`intra`, which no other writer
+        can reach): filed, and the steps it completes are run."""
         self.lockstep.offer(topic, payload)
         if self.lockstep.started:
             self._try_step()
@@ -331,6 +381,8 @@ class LockstepNode(Node):
     def _publish(self, payloads: dict[str, bytes], stamp_ns: int) -> None:
         for topic, payload in payloads.items():
             self.pubs[topic].publish(payload)
+            if self.intra is not None:
+                self.intra.publish(self._full(topic), payload)
         if self.clock_pub is not None:
             self.clock_pub.publish(clock_payload(stamp_ns))
 

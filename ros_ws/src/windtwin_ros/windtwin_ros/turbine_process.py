@@ -59,6 +59,7 @@ def run_turbine() -> int:
     from windtwin.cosim.plan import Plan
     from windtwin.errors import InputError
     from windtwin_ros import scheduling
+    from windtwin_ros.intra import IntraProcess
     from windtwin_ros.node import LockstepNode, make_executor, spin_for
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -69,10 +70,13 @@ def run_turbine() -> int:
         plan = Plan.from_bytes(plan_bytes, "plan on stdin")
         twin, digest = plan.twin(), plan.digest()
         scheduling.batch()  # before the nodes: the DDS threads their participant starts inherit it
+        executor = make_executor()
+        intra = None
+        if header.get("intra_process", True):
+            intra = IntraProcess(executor, [f"{header['namespace'].rstrip('/')}/{role}" for role in header["nodes"]])
         for role, settings in header["nodes"].items():
             nodes.append(LockstepNode(role, namespace=header["namespace"], twin=twin,
-                                      parameters=dict(settings, role=role, plan_digest=digest)))
-        executor = make_executor()
+                                      parameters=dict(settings, role=role, plan_digest=digest), intra=intra))
         for node in nodes:
             executor.add_node(node)
         while not stop and not all(node.future.done() for node in nodes):
