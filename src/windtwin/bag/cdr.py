@@ -460,11 +460,13 @@ def header_stamp_ns(payload: bytes | bytearray | memoryview) -> int:
     """
     if len(payload) < 12:
         raise InputError("CDR payload", f"{len(payload)} bytes", "at least 12 bytes of a stamped message")
-    kind = bytes(payload[:2])
-    if kind == b"\x00\x01":
-        sec, nanosec = struct.unpack_from("<iI", payload, 4)
-    elif kind == b"\x00\x00":
-        sec, nanosec = struct.unpack_from(">iI", payload, 4)
+    if payload[0] == 0 and payload[1] == 1:
+        sec, nanosec = _STAMP_LE.unpack_from(payload, 4)
+    elif payload[0] == 0 and payload[1] == 0:
+        sec, nanosec = _STAMP_BE.unpack_from(payload, 4)
     else:
-        raise InputError("CDR payload", kind.hex(), "a CDR encapsulation header 00 00 or 00 01")
+        raise InputError("CDR payload", bytes(payload[:2]).hex(), "a CDR encapsulation header 00 00 or 00 01")
     return sec * 1_000_000_000 + nanosec
+
+
+_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")

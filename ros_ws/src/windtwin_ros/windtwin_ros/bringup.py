@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from windtwin import collector
+from windtwin.bag.cdr import header_stamp_ns
 from windtwin.cosim.wiring import CLOCK, CLOCK_TOPIC, DIAGNOSTIC_ARRAY, DIAGNOSTICS_TOPIC, absolute
 from windtwin.errors import InputError
 from windtwin_ros import scheduling
@@ -266,8 +267,6 @@ class _Supervisor:
         return min(stamps) if stamps else self.steps_stamp
 
     def _on_step(self, ns: str, payload: bytes) -> None:
-        from windtwin.bag.cdr import header_stamp_ns
-
         now = time.perf_counter()
         self.received += 1
         stamp = header_stamp_ns(payload)

@@ -113,6 +113,7 @@ class Lockstep:
                  clock: Callable[[], float] = time.perf_counter):
         self.stepper = stepper
         self.waits = list(waits)
+        self._wait_set = frozenset(self.waits)
         self.step_ns = int(step_ns)
         self.n_steps = int(n_steps)
         self.pace = float(pace)
@@ -185,8 +186,8 @@ class Lockstep:
         zeros = self._zeros.get(topic, 0)
         # the n-th stamp 0 on a topic opens its run n (a reset, control.RESET); other stamps
         # belong to the topic's latest run
-        epoch = zeros if stamp == 0 else max(zeros - 1, 0)
-        if epoch < self.epoch or (epoch == self.epoch and stamp < self.stamp_ns):
+        epoch = zeros if stamp == 0 else (zeros - 1 if zeros > 1 else 0)
+        if epoch < self.epoch or (epoch == self.epoch and stamp < self.k * self.step_ns):
             self.rejected.append(f"{topic}: stale stamp {stamp} ns (waiting for {self.stamp_ns} ns)")
             return
         if epoch > self.epoch + 1:
@@ -202,10 +203,11 @@ class Lockstep:
 
     def ready(self) -> bool:
         """Step k can run (k < n_steps), or the last stamp is complete (k = n_steps)."""
-        if not self.started or self.k > self.n_steps or self.held:
+        k = self.k
+        if not self.started or k > self.n_steps or (self.hold is not None and k >= self.hold):
             return False
-        slot = self.buffer.get((self.epoch, self.stamp_ns))
-        if slot is None or not all(t in slot for t in self.waits):
+        slot = self.buffer.get((self.epoch, k * self.step_ns))
+        if slot is None or len(slot) < len(self._wait_set) or not slot.keys() >= self._wait_set:
             return False
         return self.k == self.n_steps or self._available((self.k + 1) * self.step_ns)
 

@@ -86,26 +86,41 @@ def spin_for(executor, seconds: float, until: Future | None = None) -> None:
     callbacks keep coming, though (rclpy 7.1.6's EventsExecutor): under a stream of them a
     timeout of 0.01 s returned after 1.2-2 s, and `up --layout single` ran a whole 300 s run
     before its loop saw a SIGINT (2026-12-25). So a timer of a node the executor holds ends
-    the slice: under the same stream the call returned after 10-11 ms."""
+    the slice (`_Slicer`): under the same stream the call returned after 10-11 ms."""
     if until is not None and until.done():
         return
     nodes = executor.get_nodes()
     if not nodes:
         executor.spin_until_future_complete(until if until is not None else Future(), timeout_sec=seconds)
         return
-    end = time.perf_counter() + seconds
-    sliced = Future()
+    slicer = getattr(nodes[0], "_windtwin_slicer", None)
+    if slicer is None:
+        slicer = nodes[0]._windtwin_slicer = _Slicer(nodes[0])
+    executor.spin_until_future_complete(slicer.arm(seconds, until), timeout_sec=seconds)
+    slicer.armed = None
 
-    def tick():
+
+class _Slicer:
+    """The end of `spin_for`'s slices in one executor: a timer of one of its nodes that every
+    SLICE_TICK_S completes the armed slice's future once its time is up or `until` is done.
+    One timer kept for the node's life (one made and destroyed per slice cost `up --layout
+    single` about 4 % of its steps)."""
+
+    def __init__(self, node):
+        self.armed: tuple[Future, float, Future | None] | None = None
+        node.create_timer(SLICE_TICK_S, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def arm(self, seconds: float, until: Future | None) -> Future:
+        sliced = Future()
+        self.armed = (sliced, time.perf_counter() + seconds, until)
+        return sliced
+
+    def _tick(self) -> None:
+        if self.armed is None:
+            return
+        sliced, end, until = self.armed
         if not sliced.done() and (time.perf_counter() >= end or (until is not None and until.done())):
             sliced.set_result(None)
-
-    timer = nodes[0].create_timer(min(seconds, SLICE_TICK_S), tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    try:
-        executor.spin_until_future_complete(sliced, timeout_sec=seconds)
-    finally:
-        timer.cancel()
-        nodes[0].destroy_timer(timer)
 
 
 SLICE_TICK_S = 0.01  # how often a `spin_for` slice looks at its end and at `until`
