@@ -7,7 +7,10 @@ The embedded default configuration (NREL 5-MW, 100 Hz). Steps/s are the bring-up
 timed from the second computed step to the last, so the start-up (processes importing and
 building the twin, the start barrier, stamp 0) is not counted.
 The six-process runs go twice, with the twin's processes under SCHED_BATCH (the default) and
-under the default policy (`WINDTWIN_SCHED=normal`, `windtwin_ros.scheduling`), alternating.
+under the default policy (`WINDTWIN_SCHED=normal`, `windtwin_ros.scheduling`), alternating. The
+runs of one process go twice too: its nodes handing their payloads over in memory (the default,
+`windtwin_ros.intra`) and through DDS only (`up --no-intra-process`); then one turbine process
+(`--layout turbines`).
 """
 
 from __future__ import annotations
@@ -37,14 +40,16 @@ def main() -> None:
     h = twin.step_ns * 1e-9
     print(f"offline master: {offline:8.0f} steps/s  real-time factor {offline * h:6.1f}")
 
-    for layout, policy in LAYOUTS:
+    for layout, policy, intra in LAYOUTS + THROUGH_DDS:
         with policy_set(policy):
-            s = run({"duration_s": args.duration}, layout=layout, domain_id=args.domain_id, echo=None)
+            s = run({"duration_s": args.duration}, layout=layout, domain_id=args.domain_id, intra_process=intra,
+                    echo=None)
         assert s.exit_code == 0, s.format()
-        print(f"--layout {layout:9s} {policy:6s}: {s.steps_per_s:8.0f} steps/s  real-time factor "
+        how = "" if layout == "processes" else (" in memory" if intra else " DDS only")
+        print(f"--layout {layout:9s} {policy:6s}{how:10s}: {s.steps_per_s:8.0f} steps/s  real-time factor "
               f"{s.real_time_factor:6.1f}  ratio to offline {s.steps_per_s / offline:5.2f}")
 
-    for layout, policy in LAYOUTS:
+    for layout, policy, _ in LAYOUTS:
         with policy_set(policy):
             s = run({"duration_s": args.paced}, layout=layout, pace="realtime", domain_id=args.domain_id, echo=None)
         assert s.exit_code == 0, s.format()
@@ -52,7 +57,8 @@ def main() -> None:
               f"lateness p50 {s.lateness_ms('p50'):.3f} ms, p99 {s.lateness_ms('p99'):.3f} ms")
 
 
-LAYOUTS = (("processes", "batch"), ("processes", "normal"), ("single", "batch"))
+LAYOUTS = (("processes", "batch", True), ("processes", "normal", True), ("single", "batch", True))
+THROUGH_DDS = (("single", "batch", False), ("turbines", "batch", True), ("turbines", "batch", False))
 
 
 @contextlib.contextmanager
