@@ -98,9 +98,11 @@ def test_one_process_hands_payloads_over_in_memory_with_the_bytes_of_dds_and_of_
     from windtwin.bag.reader import payload_digest
     from windtwin_ros.bringup import run
 
-    delivered = []
-    plain = IntraProcess._deliver
+    delivered, buses, subscribed = [], [], []
+    plain, made, subscribe = IntraProcess._deliver, IntraProcess.__init__, IntraProcess.subscribe
     monkeypatch.setattr(IntraProcess, "_deliver", lambda self: (plain(self), delivered.append(self.delivered)))
+    monkeypatch.setattr(IntraProcess, "__init__", lambda self, *a, **kw: (made(self, *a, **kw), buses.append(self))[0])
+    monkeypatch.setattr(IntraProcess, "subscribe", lambda self, t, cb: (subscribed.append(t), subscribe(self, t, cb)))
     digests = {}
     for intra in (True, False):
         bag = tmp_path / f"intra-{intra}.mcap"
@@ -112,6 +114,13 @@ def test_one_process_hands_payloads_over_in_memory_with_the_bytes_of_dds_and_of_
             # every coupling payload of the 50 steps reached its readers in this process from here
             assert delivered and delivered[-1] >= 50 * 6, delivered[-1:]
             through_intra = len(delivered)
+            # the supervisor took the pacing topic from here too, and counted every step
+            from windtwin.cosim.wiring import TWIN_WIRING
+
+            pacing = "/wt1/wind/inflow"
+            assert buses[-1].others == {pacing: 1}
+            assert subscribed.count(pacing) == len(TWIN_WIRING.readers("wind/inflow")) + 1
+            assert summary.steps == 50, summary.format()
     assert len(delivered) == through_intra   # and none without it
     offline_bag(tmp_path / "offline.mcap", 0.5)
     digests["offline"] = payload_digest(tmp_path / "offline.mcap", COUPLING + ["/clock"])

@@ -222,6 +222,7 @@ class _Supervisor:
         self.created = time.perf_counter()
         self.unnamed = False  # a clock publisher whose node name the graph does not know yet
         self.subs = []
+        self.intra = None  # the process's IntraProcess: a pacing topic produced here is read from it
 
     def attach(self) -> None:
         """Subscribe to the turbines' pacing topics and diagnostics. The nodes' start barriers wait
@@ -230,8 +231,11 @@ class _Supervisor:
 
         qos = twin_qos()
         for ns, (topic, type_name) in self.paced.items():
-            self.subs.append(self.node.create_subscription(
-                message_class(type_name), topic, lambda payload, ns=ns: self._on_step(ns, payload), qos, raw=True))
+            on_step = lambda payload, ns=ns: self._on_step(ns, payload)  # noqa: E731
+            if self.intra is not None and self.intra.others.get(topic):
+                self.intra.subscribe(topic, on_step)
+            else:
+                self.subs.append(self.node.create_subscription(message_class(type_name), topic, on_step, qos, raw=True))
             self.subs.append(self.node.create_subscription(
                 message_class(DIAGNOSTIC_ARRAY), absolute(ns, DIAGNOSTICS_TOPIC), self._on_diag, qos, raw=True))
 
@@ -458,6 +462,10 @@ def run(config=None, *, layout: str = "processes", namespace: str | None = None,
         intra = IntraProcess(executor, [absolute(ns, f"{role}_drive" if role in drive else role)
                                         for ns, plan in turbine_plans for role in plan.wiring_table().node_names
                                         if layout == "single" or role in drive])
+        for ns, (topic, _) in paced.items():   # a pacer in this process: the supervisor reads it here
+            if intra.holds(ns, (pacers[ns], f"{pacers[ns]}_drive")):
+                intra.expect_reader(topic)
+        supervisor.intra = intra
     recorder = None
     coupling: list[str] = []        # the recorded coupling topics, for the final drain
     children: dict[str, subprocess.Popen] = {}

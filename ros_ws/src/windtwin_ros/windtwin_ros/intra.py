@@ -23,6 +23,9 @@ What does change:
   that is read from here. A foreign writer on such a topic is not read by the twin at all.
   A recorder still guards every topic it records (`windtwin_ros.guard`).
 - The start barrier waits for DDS matches only on the topics that cross the process boundary.
+  A node waits instead until its in-process readers are all here: the twin nodes (they
+  subscribe as they are built) and, for the pacing topic, the bring-up's supervisor once it has
+  looked at the domain (`expect_reader`).
 """
 
 from __future__ import annotations
@@ -40,9 +43,15 @@ class IntraProcess:
         self.executor = executor
         self.nodes = frozenset(nodes)
         self.readers: dict[str, list[Callable[[bytes], None]]] = {}  # full topic -> callbacks
+        self.others: dict[str, int] = {}  # full topic -> readers that are not twin nodes (the supervisor)
         self._queue: list[tuple[Callable[[bytes], None], bytes]] = []
         self._scheduled = False
         self.delivered = 0
+
+    def expect_reader(self, topic: str) -> None:
+        """A reader other than a twin node will subscribe to `topic` here: its producer's start
+        barrier waits for it."""
+        self.others[topic] = self.others.get(topic, 0) + 1
 
     def holds(self, namespace: str, names: Iterable[str]) -> bool:
         """One of these nodes (a producer and its replayer, `aero`, `aero_drive`) is in this process."""

@@ -181,7 +181,16 @@ class LockstepNode(Node):
         qos = twin_qos(int(p["qos_depth"]))
 
         self.pubs = {own.name: self.create_publisher(message_class(own.type), own.name, qos)}
-        self.expected = {own.name: len(self.consumers[own.name]) + extra + (1 if p["supervised"] and p["pacer"] else 0)}
+        # the readers of this node's topic in this process: the twin nodes, and the bring-up's
+        # supervisor when it reads the pacing topic here (`IntraProcess.expect_reader`)
+        self._own_full = self._full(own.name)
+        supervisor_here = bool(intra is not None and intra.others.get(self._own_full))
+        self._in_process_readers = 0
+        if intra is not None:
+            self._in_process_readers = (sum(self._in_process(r) for r in wiring.readers(own.name))
+                                        + intra.others.get(self._own_full, 0))
+        supervisor_dds = p["supervised"] and p["pacer"] and not supervisor_here
+        self.expected = {own.name: len(self.consumers[own.name]) + extra + (1 if supervisor_dds else 0)}
         self.input_guards: dict[str, ProducerGuard] = {}
         self.subs = []
         self._local_readers = []  # this node's callbacks on `intra`
@@ -282,6 +291,9 @@ class LockstepNode(Node):
         for sub in self.subs:
             if sub.get_publisher_count() < 1:
                 missing.append(f"{sub.topic_name} has no publisher")
+        if self._short_in_process():
+            missing.append(f"{self._own_full} has {self.intra.readers_of(self._own_full)}/{self._in_process_readers} "
+                           f"readers in this process")
         if self.source_sub is not None and not self.stepper.available(0):
             missing.append(f"no sample on {self.source_sub.topic_name} yet")
         if self.consensus is not None and self.consensus.missing():
@@ -294,7 +306,10 @@ class LockstepNode(Node):
         or more a call, and six nodes polling it every 5 ms while the others still import took
         about 0.75 s of CPU from their start-up (2026-12-24)."""
         return (any(pub.get_subscription_count() < self.expected[topic] for topic, pub in self._all_pubs.items())
-                or any(sub.get_publisher_count() < 1 for sub in self.subs))
+                or any(sub.get_publisher_count() < 1 for sub in self.subs) or self._short_in_process())
+
+    def _short_in_process(self) -> bool:
+        return self.intra is not None and self.intra.readers_of(self._own_full) < self._in_process_readers
 
     def _check_barrier(self) -> None:
         if self.consensus is not None and self._disagreeing():
