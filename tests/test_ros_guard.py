@@ -48,3 +48,40 @@ def test_the_control_topics_guard_refuses_a_second_writer_before_its_matched_eve
     assert lines[2] == "admitted by the events alone True", lines
     assert lines[3] == "admitted False", lines
     assert lines[4] == "intrusion 2 publishers on /wtg/wind/out in the graph", lines
+
+
+class _Info:
+    def __init__(self, node_name, node_namespace="/wtg", gid=b"\x01"):
+        self.node_name, self.node_namespace, self.endpoint_gid = node_name, node_namespace, gid
+
+
+class _Graph:
+    """A node's graph queries, as the test sets them."""
+
+    def __init__(self):
+        self.infos = []
+
+    def get_publishers_info_by_topic(self, topic):
+        return list(self.infos)
+
+
+class _Subscription:
+    def get_publisher_count(self):
+        return 1
+
+
+def test_a_writer_the_graph_does_not_show_yet_is_waited_for_not_called_an_intruder():
+    """A message can come before the graph holds its writer's endpoint: the guard must wait for
+    the graph (None), not refuse the topic as having no writer of the producer's name."""
+    from windtwin_ros.guard import ProducerGuard
+
+    graph = _Graph()
+    guard = ProducerGuard("/wtg/wind/out", "/wtg", ("wind", "wind_drive"), subscription=_Subscription(), node=graph)
+    assert guard.pin() is None and not guard.intrusion           # nothing in the graph yet
+    graph.infos = [_Info("_NODE_NAME_UNKNOWN_")]
+    assert guard.pin() is None and not guard.intrusion           # the endpoint, not its node's name
+    graph.infos = [_Info("wind")]
+    assert guard.pin() is True and guard.pinned == "01"
+    other = ProducerGuard("/wtg/wind/out", "/wtg", ("wind", "wind_drive"), subscription=_Subscription(), node=graph)
+    graph.infos = [_Info("wind"), _Info("forger", gid=b"\x02")]
+    assert other.pin() is False and "forger" in other.intrusion  # a foreign writer is still refused

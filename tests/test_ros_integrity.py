@@ -65,21 +65,26 @@ def test_a_forged_publisher_present_at_the_start_keeps_the_twin_from_starting(tm
     """The node processes usually discover the injector before their start barrier, so the
     barrier refuses to pin a producer and no step is taken. Discovery is asynchronous: on a
     machine under heavy load (load average 40 on 2 cores, 4.4 s to discover) the injector is
-    seen only after the first steps, and the guard's mid-run check stops the twin then."""
+    seen only after the first steps, and the guard's mid-run check stops the twin then. On a
+    quick host the same happens the other way round: the twin's barrier passed 1.9 s after its
+    start, and the aero node had not yet heard from the injector (its participant announces
+    itself every 3 s, Fast DDS's default). It saw it 0.6 s into the run, in 3 of 14 runs on
+    2026-12-25, for the tree before that session too. So the twin must stop as tampered within
+    the injector's announcement period and the load's margin, and must never run to its end."""
     from windtwin_ros.bringup import run
 
     dom = domain()
     injector = start_injector(tmp_path, 60.0, dom)
     try:
         time.sleep(1.0)
-        summary = run({"duration_s": 3.0}, layout="processes", domain_id=dom, twin_factory=TOY, echo=None,
+        summary = run({"duration_s": 12.0}, layout="processes", domain_id=dom, twin_factory=TOY, echo=None,
                       pace="realtime")
     finally:
         injector.kill()
         injector.wait()
     assert summary.exit_code == 5, summary.format()
     assert any("/wt1/control/command" in p and "/wt1/injector" in p for p in summary.problems), summary.format()
-    assert summary.steps <= 10, summary.format()
+    assert summary.steps < 700, summary.format()     # 7 s at 1x: 3 s of announcement period, 4 s for the load
 
 
 def test_a_second_twin_on_the_domain_is_refused_unless_it_has_its_own_clock(tmp_path):

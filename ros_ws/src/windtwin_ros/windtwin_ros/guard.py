@@ -93,7 +93,7 @@ class ProducerGuard:
     # -- the barrier --------------------------------------------------------------------------
     def pin(self) -> bool | None:
         """Pin the producer's writer; False (and `intrusion` set) when the topic is not clean,
-        None while a writer's node name is still unknown to the graph (ask again later)."""
+        None while the graph cannot name the writers yet (`unnamed`: ask again later)."""
         if self.unnamed():
             return None
         legit, foreign = self._publishers()
@@ -112,8 +112,12 @@ class ProducerGuard:
         return True
 
     def unnamed(self) -> bool:
-        """A writer on the topic whose node the graph does not know yet (it learns endpoints first)."""
-        return any(info.node_name == "_NODE_NAME_UNKNOWN_" for info in self.node.get_publishers_info_by_topic(self.topic))
+        """The graph cannot name the topic's writers yet: it shows none (a message can come before
+        the graph has the writer's endpoint: a recorder refused a twin topic as "0 publishers
+        named wind" once in a test run, 2026-12-25), or one whose node it does not know yet (it
+        learns endpoints before node names)."""
+        infos = self.node.get_publishers_info_by_topic(self.topic)
+        return not infos or any(info.node_name == "_NODE_NAME_UNKNOWN_" for info in infos)
 
     def _publishers(self) -> tuple[list[tuple[str, str]], list[str]]:
         legit, foreign = [], []
