@@ -64,6 +64,7 @@ def run_turbine() -> int:
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[LockstepNode] = []
+    added: list[LockstepNode] = []  # the nodes the executor holds (a node that failed to build is not)
     executor = None
     code = EXIT_INTERRUPTED
     try:
@@ -79,6 +80,7 @@ def run_turbine() -> int:
                                       parameters=dict(settings, role=role, plan_digest=digest), intra=intra))
         for node in nodes:
             executor.add_node(node)
+            added.append(node)
         while not stop and not all(node.future.done() for node in nodes):
             spin_for(executor, 0.02)
         for node in nodes:
@@ -95,7 +97,7 @@ def run_turbine() -> int:
     finally:
         exit_after(DESTROY_LIMIT_S, code)
         for node in nodes:
-            if executor is not None:
+            if node in added:
                 executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
