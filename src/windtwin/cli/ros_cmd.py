@@ -70,9 +70,9 @@ def _register_up(sub) -> None:
     p.add_argument("--layout", default="processes", choices=("processes", "turbines", "single"),
                    help="one process per node, one process per turbine, or every node in this process")
     p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
-                   help="nodes that share a process exchange their payloads through DDS too (by default "
-                        "they hand them over in memory and publish them to DDS for the rest, as rclcpp's "
-                        "intra-process communication does)")
+                   help="nodes that share a process exchange their payloads through DDS only (by default "
+                        "they hand them over in memory and publish them to DDS for other readers, as "
+                        "rclcpp's intra-process communication does)")
     p.add_argument("--namespace", help="namespace of the turbine (default: the config's, /wt1)")
     p.add_argument("--turbines", type=cli_number("turbines"), help="N turbines in /wt1 .. /wtN")
     p.add_argument("--duration", type=cli_number("duration_s"), help="simulated seconds (overrides the config)")
