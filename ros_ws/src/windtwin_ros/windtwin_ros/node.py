@@ -173,8 +173,11 @@ class LockstepNode(Node):
         self.producers = {t.name: t.producer for t in wiring.topics}
         self.n_nodes = len(wiring.nodes)
         self.intra = intra
-        # the twin readers of this node's topic that are not in this process (those match over DDS)
-        self.consumers = {own.name: [r for r in wiring.readers(own.name) if not self._in_process(r)]}
+        # the twin readers of this node's topic: those of other processes match over DDS, those
+        # of this one read it from `intra`
+        readers = wiring.readers(own.name)
+        here = [r for r in readers if self._in_process(r)]
+        self.consumers = {own.name: [r for r in readers if r not in here]}
         self.supervised = bool(p["supervised"])
         extra = int(p["extra_subscribers"])
         side = extra + (1 if p["supervised"] else 0)
@@ -184,12 +187,9 @@ class LockstepNode(Node):
         # the readers of this node's topic in this process: the twin nodes, and the bring-up's
         # supervisor when it reads the pacing topic here (`IntraProcess.expect_reader`)
         self._own_full = self._full(own.name)
-        supervisor_here = bool(intra is not None and intra.others.get(self._own_full))
-        self._in_process_readers = 0
-        if intra is not None:
-            self._in_process_readers = (sum(self._in_process(r) for r in wiring.readers(own.name))
-                                        + intra.others.get(self._own_full, 0))
-        supervisor_dds = p["supervised"] and p["pacer"] and not supervisor_here
+        others_here = intra.others.get(self._own_full, 0) if intra is not None else 0
+        self._in_process_readers = len(here) + others_here
+        supervisor_dds = p["supervised"] and p["pacer"] and not others_here
         self.expected = {own.name: len(self.consumers[own.name]) + extra + (1 if supervisor_dds else 0)}
         self.input_guards: dict[str, ProducerGuard] = {}
         self.subs = []
@@ -412,7 +412,7 @@ class LockstepNode(Node):
         for topic, payload in payloads.items():
             self.pubs[topic].publish(payload)
             if self.intra is not None:
-                self.intra.publish(self._full(topic), payload)
+                self.intra.publish(self._own_full, payload)     # a node publishes its own topic only
         if self.clock_pub is not None:
             self.clock_pub.publish(clock_payload(stamp_ns))
 
