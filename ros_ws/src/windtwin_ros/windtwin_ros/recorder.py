@@ -185,10 +185,13 @@ class Recorder(Node):
 
     def _admit(self, guard: ProducerGuard) -> bool | None:
         """A twin topic's message is recorded only while its producer is its one writer (None: not
-        known yet, the graph has not named the writer; the messages are held meanwhile)."""
+        known yet, the graph has not named the writer; the messages are held meanwhile). A message
+        can come before the subscription counts its writer as well as before the graph shows it
+        (2026-12-25, a clean CI run: "0 publishers on /wt1/aero/loads"): held too; only a second
+        writer is refused before the graph names them."""
         if guard.pinned is None and not guard.intrusion:
             if guard.pin() is None:
-                return None if guard.subscription.get_publisher_count() == 1 else self._refuse(guard)
+                return None if guard.subscription.get_publisher_count() <= 1 else self._refuse(guard)
         if guard.admit():
             return True
         return self._refuse(guard)
