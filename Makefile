@@ -21,7 +21,7 @@ $(STAMP): requirements.lock requirements-data.lock pyproject.toml
 
 # the compiled kernels (numba, the default: windtwin.compiled) compiled once into their cache, so
 # that no run and no test pays the compilation; again whenever their source changes
-$(WARM): $(STAMP) src/windtwin/aero/jitted.py src/windtwin/linear/jitted.py
+$(WARM): $(STAMP) src/windtwin/aero/jitted.py src/windtwin/linear/jitted.py src/windtwin/cosim/bonds_jitted.py
 	$(BIN)/python -m windtwin.cosim.warm_kernel
 	touch $(WARM)
 

@@ -318,3 +318,74 @@ def test_a_scalar_bond_audit_gives_the_bits_of_the_vector_formula():
             flow += float(np.dot(e0, f0 + f1)) * h / 2.0
             effort += float(np.dot(f0, e0 + e1)) * h / 2.0
     assert (scalar.energy_residual, scalar.energy_flow_side, scalar.energy_effort_side) == (residual, flow, effort)
+
+
+# -- the bond audit of a vector bond: compiled under numba, np.dot under numpy ---------------------
+def _vector_audits(monkeypatch, kernel: str, e_f, repeat: bool = False):
+    monkeypatch.setenv("WINDTWIN_KERNEL", kernel)
+    audit = BondAudit(Bond("v", ("a", "e"), ("b", "f")), 0.01)
+    residuals = []
+    for e, f in e_f:
+        flow = f[:1] if repeat else f
+        residuals.append(audit.update(e, flow))
+        e[:] = f[:] = np.nan      # the caller's arrays change after the update: the audit kept its own
+    return audit, residuals
+
+
+def test_a_vector_bond_audit_compiled_agrees_with_numpys_dot_to_round_off(monkeypatch):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(7)
+    samples = rng.normal(scale=[[2e4], [0.3]], size=(300, 2, 51))
+    for repeat in (False, True):
+        numpy_audit, numpy_res = _vector_audits(monkeypatch, "numpy", samples.copy(), repeat)
+        numba_audit, numba_res = _vector_audits(monkeypatch, "numba", samples.copy(), repeat)
+        assert numba_audit._compiled is not None and numpy_audit._compiled is None
+        assert numba_res[0] == numpy_res[0] == 0.0 and numba_audit.steps == numpy_audit.steps == 299
+        np.testing.assert_allclose(numba_res, numpy_res, rtol=1e-9, atol=1e-9 * max(numpy_res))
+        for name in ("energy_residual", "energy_flow_side", "energy_effort_side"):
+            want = getattr(numpy_audit, name)
+            assert getattr(numba_audit, name) == pytest.approx(want, rel=1e-11, abs=1e-9 * abs(want) + 1e-12)
+    # the formula of the module docstring, written out for one step of the repeated flow
+    e0, e1, f0, f1 = samples[0, 0], samples[1, 0], samples[0, 1, 0], samples[1, 1, 0]
+    first_step = energy_residual(e0, e1, np.full(51, f0), np.full(51, f1), 0.01)
+    assert numba_res[1] == pytest.approx(first_step, rel=1e-12)
+
+
+def test_a_vector_bond_audit_takes_readonly_and_strided_samples(monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numba")
+    audit = BondAudit(Bond("v", ("a", "e"), ("b", "f")), 0.5)
+    e = np.arange(6.0)
+    e.flags.writeable = False
+    audit.update(e, np.ones(12)[::2])
+    audit.update(e + 1.0, 2.0 * np.ones(6))
+    # residual |e0.(f1 - f0) - f0.(e1 - e0)| h / 2 = |15 - 6| / 4
+    assert audit.energy_residual == pytest.approx(9.0 / 4.0) and audit.steps == 1
+
+
+# -- the offline master's inputs from the codec's buffer ---------------------------------------
+def test_the_inputs_read_from_the_codecs_buffer_are_those_decoded_from_its_payloads(twin):
+    codec = twin.codec
+    rng = np.random.default_rng(11)
+    outputs = {n: {k: v + rng.normal(size=np.shape(v)) for k, v in twin.units[n].outputs().items()}
+               for n in twin.wiring.node_names}
+    payloads = {twin.wiring.topic_of(n).name: codec.encode(n, outputs[n], 30_000_000) for n in outputs}
+    assert codec.all_finite()
+    for node in twin.wiring.node_names:
+        decoded = codec.inputs(node, payloads, checked=True)
+        direct = codec.encoded_inputs(node)
+        assert type(direct) is type(decoded) is CheckedInputs and list(direct) == list(decoded)
+        for port in decoded:
+            assert direct[port].dtype == np.float64 and direct[port].flags.writeable
+            assert direct[port].tobytes() == decoded[port].tobytes(), (node, port)
+    # a later encode of one topic is what the next read sees; the arrays read before are copies
+    reader = next(c.target[0] for c in twin.wiring.connections if c.source[0] == "aero")
+    held = codec.encoded_inputs(reader)
+    before = {k: v.copy() for k, v in held.items()}
+    moved = {k: v + 1.0 for k, v in outputs["aero"].items()}
+    codec.encode("aero", moved, 40_000_000)
+    after = codec.encoded_inputs(reader)
+    assert all(np.array_equal(held[k], before[k]) for k in held)
+    changed = [p for p in after if not np.array_equal(after[p], before[p])]
+    assert changed and all(twin.wiring.input_source(reader, p).source[0] == "aero" for p in changed)
+    assert all(np.array_equal(after[p], before[p]) for p in after if p not in changed)

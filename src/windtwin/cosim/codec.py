@@ -217,6 +217,7 @@ class _Decoder:
             size += hi - lo
         self.size = size
         self.gathers = [tuple(r) for r in runs] if unit is not None else None
+        self.from_buffer = None     # `TopicCodec.encoded_inputs`'s plan, made at its first call
 
     def finite(self, values: np.ndarray, u: Mapping[str, np.ndarray]) -> bool:
         """Every decoded value finite. A finite sum says so at once (an infinity or a NaN among
@@ -393,6 +394,43 @@ class TopicCodec:
                 finite = dec.sums_finite(u)
             return u if finite else dict(u)
         return self._inputs_by_name(dec, payloads, u)
+
+    def encoded_inputs(self, node: str) -> dict[str, np.ndarray]:
+        """The inputs of `node` from the values the last `encode` of every topic wrote, read
+        from the codec's own buffer: the same values `inputs(node, payloads, checked=True)` gives
+        for those payloads, without their bytes (the offline master, whose every topic was just
+        encoded and found finite by `all_finite`). Each input is a view of one new array; a sum
+        is an array of its own. Marked checked like `inputs(..., checked=True)`."""
+        dec = self._decoders[node]
+        read = dec.from_buffer
+        if read is None:
+            read = dec.from_buffer = self._buffer_plan(dec)
+        index, views, sums = read
+        u = CheckedInputs(dec.unit) if dec.unit is not None else {}
+        slots = self._slots
+        if index is not None:
+            values = slots[index]       # one new array (a copy)
+            for port, at, end in views:
+                u[port] = values[at:end]
+        for port, lo, hi in sums:
+            u[port] = np.array([float(np.add.reduce(slots[lo:hi]))])
+        if dec.unit is None or not sums or dec.sums_finite(u):
+            return u
+        return dict(u)
+
+    def _buffer_plan(self, dec: "_Decoder"):
+        """(buffer slots of the inputs taken as they are, in the order of `dec.views`, or None
+        for none; dec.views; the sums as (port, first buffer slot, slot end)). Slot j of a
+        topic's payload view (`TopicLayout.slots`) is buffer slot base + j, base the slot of its
+        stamp."""
+        base = {self.wiring.topic_of(n).name: e.stamp_at // 8 for n, e in self._encoders.items()}
+        index, sums = [], []
+        for port, topic, _layout, _fld, lo, hi, _names, reduce in dec.plan:
+            if reduce == "sum":
+                sums.append((port, base[topic] + lo, base[topic] + hi))
+            else:
+                index.extend(range(base[topic] + lo, base[topic] + hi))
+        return (np.array(index, dtype=np.intp) if index else None), dec.views, sums
 
     def _inputs_by_name(self, dec: "_Decoder", payloads: Mapping[str, bytes], u: dict) -> dict[str, np.ndarray]:
         """The inputs one by one, each a copy: a payload whose layout is not the template's has

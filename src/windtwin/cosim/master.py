@@ -5,12 +5,14 @@ step k every unit reads the messages all the others published for step k, advanc
 with those inputs held and publishes its outputs stamped k + 1. Who reads whom, and which ports
 form the power bonds it audits, come from the twin's wiring table (`windtwin.cosim.wiring`).
 The master goes through the same topic codec as the ROS nodes, so its messages are the very
-bytes the distributed twin publishes; `windtwin simulate` records them to MCAP.
+bytes the distributed twin publishes; `windtwin simulate` records them to MCAP. A unit's inputs
+are the values of those messages, read from the codec's buffer of what it just encoded
+(`TopicCodec.encoded_inputs`) rather than decoded from their bytes.
 
 Each step checks every output finite once (the codec's check over all the values it encoded,
-and the few ports no topic carries) before any unit reads them; the inputs it decodes from
-those payloads therefore reach the units as `CheckedInputs`, which their own `check_inputs`
-passes without a second look (a ROS node checks what it receives in full).
+and the few ports no topic carries) before any unit reads them; the inputs it takes from
+those values therefore reach the units as `CheckedInputs`, which their own `check_inputs`
+passes without a second look (a ROS node decodes and checks what it receives in full).
 """
 
 from __future__ import annotations
@@ -105,6 +107,7 @@ class Master:
         step_ns = self.twin.step_ns
         clock = time.perf_counter
         stepped = [(n, units[n].do_step) for n in order]
+        encoded_inputs = codec.encoded_inputs
         for k in range(n_steps + 1):
             stamp = k * step_ns
             outputs = {n: units[n].outputs() for n in order}
@@ -143,8 +146,9 @@ class Master:
             try:
                 for n, do_step in stepped:
                     t0 = clock()
-                    # the outputs were all found finite above: the decoded inputs need no second check
-                    do_step(stamp, step_ns, codec.inputs(n, payloads, checked=True))
+                    # the values just encoded, read from the codec's buffer (the payloads' values),
+                    # were all found finite above: the inputs need no second check
+                    do_step(stamp, step_ns, encoded_inputs(n))
                     share[n] += clock() - t0
             except SimulationError as exc:
                 stopped = exc
