@@ -148,3 +148,68 @@ def test_a_sigint_ends_a_run_of_one_process_going_as_fast_as_it_can():
     assert proc.returncode == 130, out
     assert "stopped by SIGINT" in out and "Traceback" not in out
     assert "of 300000 steps" in out and took < 10.0, out
+
+
+def test_one_process_writes_to_dds_only_what_a_reader_outside_reads(monkeypatch):
+    """With every reader of a coupling topic in the process, its payloads are not written to DDS
+    (as rclcpp's intra-process publisher does); a subscriber that joins mid-run (another DDS
+    participant) is matched and gets every stamp from then on."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.publisher import Publisher
+    from sensor_msgs.msg import JointState
+
+    from windtwin.bag import cdr
+    from windtwin_ros.bringup import run
+    from windtwin_ros.qos import twin_qos
+
+    writes: dict[str, int] = {}
+    plain = Publisher.publish
+
+    def counted(self, msg):
+        writes[self.topic_name] = writes.get(self.topic_name, 0) + 1
+        return plain(self, msg)
+
+    monkeypatch.setattr(Publisher, "publish", counted)
+    dom = domain()
+    topic = "/wt1/drivetrain/state"
+    stamps: list[int] = []
+    done = threading.Event()
+
+    def late_reader():
+        time.sleep(2.0)     # the twin is running by then (paced: 4 s of simulated time)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=dom)
+        node = rclpy.create_node("late_reader", context=context)
+        node.create_subscription(JointState, topic, lambda raw: stamps.append(cdr.header_stamp_ns(raw)),
+                                 twin_qos(), raw=True)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        while not done.is_set():
+            executor.spin_once(timeout_sec=0.05)
+        node.destroy_node()
+        context.try_shutdown()
+
+    reader = threading.Thread(target=late_reader, daemon=True)
+    reader.start()
+    try:
+        summary = run({"duration_s": 4.0}, layout="single", pace="realtime", domain_id=dom, twin_factory=TOY,
+                      echo=None)
+    finally:
+        done.set()
+        reader.join(timeout=30)
+    assert summary.exit_code == 0, summary.format()
+    steps = summary.steps
+    assert steps == 400, summary.format()
+    # no reader outside: the other coupling topics were never written to DDS
+    for other in COUPLING:
+        if other != topic:
+            assert writes.get(other, 0) == 0, (other, writes)
+    # the late reader's topic from its match on, every stamp once and in order
+    assert 0 < writes.get(topic, 0) < steps, writes
+    assert len(stamps) >= writes[topic] - 5 and len(stamps) > 100, (len(stamps), writes[topic])
+    step_ns = stamps[1] - stamps[0]
+    assert step_ns > 0 and all(b - a == step_ns for a, b in zip(stamps, stamps[1:]))
+    assert stamps[-1] == steps * step_ns

@@ -47,7 +47,7 @@ import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -183,7 +183,11 @@ class LockstepNode(Node):
         side = extra + (1 if p["supervised"] else 0)
         qos = twin_qos(int(p["qos_depth"]))
 
-        self.pubs = {own.name: self.create_publisher(message_class(own.type), own.name, qos)}
+        # DDS readers of each topic `_publish` writes: a payload goes to DDS only when someone
+        # reads it there (in-process readers take it from `intra`, as with rclcpp's intra-process
+        # publisher; /clock often has no reader at all)
+        self._dds_readers: dict[str, int] = {}
+        self.pubs = {own.name: self._twin_publisher(message_class(own.type), own.name, qos)}
         # the readers of this node's topic in this process: the twin nodes, and the bring-up's
         # supervisor when it reads the pacing topic here (`IntraProcess.expect_reader`)
         self._own_full = self._full(own.name)
@@ -210,7 +214,7 @@ class LockstepNode(Node):
             self.subs.append(guard.subscription)
         self.clock_pub = None
         if p["clock_topic"]:
-            self.clock_pub = self.create_publisher(message_class(CLOCK), p["clock_topic"], qos)
+            self.clock_pub = self._twin_publisher(message_class(CLOCK), p["clock_topic"], qos)
             self.expected[p["clock_topic"]] = extra
         self.diag_pub = self.create_publisher(message_class(DIAGNOSTIC_ARRAY), DIAGNOSTICS_TOPIC, qos)
         self.expected[DIAGNOSTICS_TOPIC] = side
@@ -242,6 +246,27 @@ class LockstepNode(Node):
         self._complete_since = None     # when graph_missing() last became empty
         self._barrier_timer = self.create_timer(0.005, self._check_barrier, clock=steady)
         self._watchdog = self.create_timer(0.1, self._check_stall, clock=steady)
+
+    def _twin_publisher(self, msg_type, topic: str, qos):
+        """A publisher of what `_publish` writes. It keeps the count of its DDS readers from its
+        matched events (`_dds_readers`), so that a payload nobody reads through DDS is not
+        written there (3.6-6.4 us a write on this machine, more with Fast DDS's history)."""
+        events = PublisherEventCallbacks(matched=partial(self._on_reader_matched, topic))
+        publisher = self.create_publisher(msg_type, topic, qos, event_callbacks=events)
+        self._dds_readers[topic] = publisher.get_subscription_count()
+        return publisher
+
+    def _on_reader_matched(self, topic: str, info) -> None:
+        self._dds_readers[topic] = info.current_count
+
+    def _count_dds_readers(self) -> None:
+        """The DDS readers of every topic `_publish` writes, read from the publishers: at the
+        start barrier (a reader the barrier waited for gets stamp 0 even when its matched event
+        is not handled yet) and with each diagnostics message (should an event be missed)."""
+        for topic, pub in self.pubs.items():
+            self._dds_readers[topic] = pub.get_subscription_count()
+        if self.clock_pub is not None:
+            self._dds_readers[self.clock_pub.topic] = self.clock_pub.get_subscription_count()
 
     def _in_process(self, role: str) -> bool:
         """The node of `role` (or its replayer) is in this process, on `intra`."""
@@ -341,6 +366,7 @@ class LockstepNode(Node):
         if self.consensus is not None:
             self.consensus.running = True
         collector.release()  # the run begins (a no-op unless the process entry held it)
+        self._count_dds_readers()
         self._publish(self.lockstep.start(), 0)
         self.lockstep.mark_published(0.0)
         self._try_step()
@@ -409,12 +435,15 @@ class LockstepNode(Node):
             self._diagnostics(ls.stamp_ns, f"paused at t = {ls.stamp_ns / 1e9:.3f} s")
 
     def _publish(self, payloads: dict[str, bytes], stamp_ns: int) -> None:
+        readers, intra = self._dds_readers, self.intra
         for topic, payload in payloads.items():
-            self.pubs[topic].publish(payload)
-            if self.intra is not None:
-                self.intra.publish(self._own_full, payload)     # a node publishes its own topic only
-        if self.clock_pub is not None:
-            self.clock_pub.publish(clock_payload(stamp_ns))
+            if readers[topic]:
+                self.pubs[topic].publish(payload)
+            if intra is not None:
+                intra.publish(self._own_full, payload)     # a node publishes its own topic only
+        clock = self.clock_pub
+        if clock is not None and readers[clock.topic]:
+            clock.publish(clock_payload(stamp_ns))
 
     # -- intruders ---------------------------------------------------------------------------
     def _on_matched(self, guard: "ProducerGuard", info) -> None:
@@ -514,6 +543,7 @@ class LockstepNode(Node):
 
     # -- diagnostics ------------------------------------------------------------------------
     def _diagnostics(self, stamp_ns: int, message: str) -> None:
+        self._count_dds_readers()
         ls = self.lockstep
         stats = ls.stats
         rate = stats.rate_hz()
