@@ -1,8 +1,10 @@
 """Which kernel runs, numpy or numba, and the loader of the compiled modules.
 
-Two parts of a step are compiled under `WINDTWIN_KERNEL=numba`: the aero step
-(`windtwin.aero.jitted`, chosen in `windtwin.aero.compiled`) and the modulated linear model of
-the modal rotor (`windtwin.linear.jitted`, chosen in `windtwin.linear.modulated`).
+Three parts of a step are compiled under `WINDTWIN_KERNEL=numba`: the aero step
+(`windtwin.aero.jitted`, chosen in `windtwin.aero.compiled`), the modulated linear model of
+the modal rotor (`windtwin.linear.jitted`, chosen in `windtwin.linear.modulated`) and the
+energy audit of a bond of many entries (`windtwin.cosim.bonds_jitted`, chosen in
+`windtwin.cosim.bonds`).
 numpy is the reference and the fallback; numba is the default wherever it is installed
 (`requirements.lock` installs it; extra `fast`, numba==0.68.1). The choice is part of the plan
 digest (`cosim.plan.Plan.digest`), so nodes with different kernels refuse to start together

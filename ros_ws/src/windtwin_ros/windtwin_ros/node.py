@@ -213,6 +213,7 @@ class LockstepNode(Node):
             self.input_guards[topic] = guard
             self.subs.append(guard.subscription)
         self.clock_pub = None
+        self._clock_topic = p["clock_topic"]
         if p["clock_topic"]:
             self.clock_pub = self._twin_publisher(message_class(CLOCK), p["clock_topic"], qos)
             self.expected[p["clock_topic"]] = extra
@@ -266,7 +267,7 @@ class LockstepNode(Node):
         for topic, pub in self.pubs.items():
             self._dds_readers[topic] = pub.get_subscription_count()
         if self.clock_pub is not None:
-            self._dds_readers[self.clock_pub.topic] = self.clock_pub.get_subscription_count()
+            self._dds_readers[self._clock_topic] = self.clock_pub.get_subscription_count()
 
     def _in_process(self, role: str) -> bool:
         """The node of `role` (or its replayer) is in this process, on `intra`."""
@@ -442,7 +443,7 @@ class LockstepNode(Node):
             if intra is not None:
                 intra.publish(self._own_full, payload)     # a node publishes its own topic only
         clock = self.clock_pub
-        if clock is not None and readers[clock.topic]:
+        if clock is not None and readers[self._clock_topic]:
             clock.publish(clock_payload(stamp_ns))
 
     # -- intruders ---------------------------------------------------------------------------
