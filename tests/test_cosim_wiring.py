@@ -213,6 +213,27 @@ def test_a_cached_plan_serves_runs_of_another_length(tmp_path, monkeypatch):
     assert len(list((tmp_path / "plans").glob("*.npz"))) == 3  # 600 s record for 30 and 60 s, 700 s
 
 
+def test_a_plan_made_with_other_blas_kernels_is_not_served_from_the_cache(monkeypatch):
+    """OpenBLAS's kernels (OPENBLAS_CORETYPE) and numpy's SIMD loops round differently in the
+    last place, and a plan's linear algebra carries that into every payload: a plan cached by a
+    process that ran other kernels has another key (tests/conftest.py)."""
+    from windtwin.cosim.config import load_config
+    from windtwin.cosim.plan import _cache_key
+
+    config = load_config({"duration_s": 1.0})
+    keys = set()
+    for name, value in (("OPENBLAS_CORETYPE", None), ("OPENBLAS_CORETYPE", "Haswell"),
+                        ("OPENBLAS_CORETYPE", "SkylakeX")):
+        if value is None:
+            monkeypatch.delenv(name, raising=False)
+        else:
+            monkeypatch.setenv(name, value)
+        keys.add(_cache_key(config))
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "X86_V4")
+    keys.add(_cache_key(config))
+    assert len(keys) == 4
+
+
 def test_the_tip_and_tower_top_entries_are_found_alike_for_both_structures():
     """One reading of rotor/state and tower/state names serves the monitor, the bag plots and the
     scene: the modal structure's OpenFAST channels, else the chain's outermost element and top."""

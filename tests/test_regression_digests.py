@@ -19,6 +19,7 @@ adds `structure: {model: chain}` (`MAIN_STRUCTURE`) too. main's bytes are the nu
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -47,7 +48,10 @@ MAIN_STRUCTURE = {"structure": {"model": "chain"}}   # main's structure (module 
 # again after that change (its entry says so under "regenerated")
 # numpy's float64 sin, cos and exp run its AVX512_SKX (SVML) loops where the CPU has them and
 # glibc's libm elsewhere, which round differently in the last place: main's digests ('twin') were
-# made on an AVX-512 machine, 'twin_no_avx512' by the same code on one without (the file's _about)
+# made on an AVX-512 machine, 'twin_no_avx512' by the same code on one without (the file's _about).
+# OpenBLAS's kernels matter as well: main's AVX-512 machine ran its SkylakeX kernels, which an
+# AVX-512 AMD EPYC does not pick by itself (it takes the Haswell kernels, and gave neither
+# digest on 2026-12-25); tests/conftest.py pins SkylakeX on every AVX-512 CPU
 DIGEST_KEY = "twin" if __cpu_features__.get("AVX512_SKX") else "twin_no_avx512"
 CASES = ["default_5s", "eog_rated_14s", "ntm_10min_8s", "static_8ms_3s", "paper_fixed_2s", "discon_8ms_3s",
          "elements5_step_3s"]
@@ -78,6 +82,9 @@ def _config(case: dict) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
 def test_offline_bag_is_byte_identical_to_main(name, tmp_path, monkeypatch):
+    if DIGEST_KEY == "twin":     # main's digests need OpenBLAS's SkylakeX kernels (tests/conftest.py)
+        assert os.environ.get("OPENBLAS_CORETYPE") == "SkylakeX", \
+            f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE')!r}: expected 'SkylakeX' on an AVX-512 CPU"
     monkeypatch.setattr(Plan, "wiring_table", lambda self: MAIN_LAYOUT)
     monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")
     case = DIGESTS[name]

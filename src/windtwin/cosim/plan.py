@@ -322,6 +322,9 @@ def make_plan(config=None) -> Plan:
 
 
 # -- the plan cache ---------------------------------------------------------------------------
+# the environment variables that change which kernels numpy and OpenBLAS run (read when they load)
+KERNEL_VARIABLES = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES")
+
 def cache_dir() -> Path:
     """Where plans are kept between runs: $WINDTWIN_CACHE, else ~/.cache/windtwin."""
     import os
@@ -331,12 +334,18 @@ def cache_dir() -> Path:
 
 
 def _source_digest() -> str:
-    """sha256 over windtwin's own files (code and data) and the numeric libraries' versions:
-    a cached plan is used only by the code that made it."""
+    """sha256 over windtwin's own files (code and data), the numeric libraries' versions and the
+    variables that choose their kernels: a cached plan is used only by the code that made it.
+    (OpenBLAS's SkylakeX and Haswell kernels, and numpy's AVX-512 and AVX2 loops, round
+    differently in the last place, and a plan's linear algebra carries that into every payload:
+    tests/conftest.py.)"""
+    import os
+
     import scipy
 
     root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
+    kernels = " ".join(f"{v}={os.environ.get(v, '')}" for v in KERNEL_VARIABLES)
+    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__} {kernels}".encode())
     for path in sorted(root.rglob("*")):
         if path.is_file() and "__pycache__" not in path.parts:
             h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
