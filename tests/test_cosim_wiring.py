@@ -213,14 +213,19 @@ def test_a_cached_plan_serves_runs_of_another_length(tmp_path, monkeypatch):
     assert len(list((tmp_path / "plans").glob("*.npz"))) == 3  # 600 s record for 30 and 60 s, 700 s
 
 
-def test_a_plan_made_with_other_blas_kernels_is_not_served_from_the_cache(monkeypatch):
+def test_a_plan_made_with_other_kernels_is_not_served_from_the_cache(monkeypatch):
     """OpenBLAS's kernels (OPENBLAS_CORETYPE) and numpy's SIMD loops round differently in the
-    last place, and a plan's linear algebra carries that into every payload: a plan cached by a
-    process that ran other kernels has another key (tests/conftest.py)."""
+    last place, and a plan's linear algebra carries that into every payload; the trim runs
+    windtwin's own kernel (WINDTWIN_KERNEL), whose numpy and numba versions agree to round-off
+    only. A plan cached by a process that ran other kernels has another key."""
     from windtwin.cosim.config import load_config
     from windtwin.cosim.plan import _cache_key
 
     config = load_config({"duration_s": 1.0})
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numba")
+    numba_key = _cache_key(config)
+    monkeypatch.setenv("WINDTWIN_KERNEL", "numpy")
+    assert _cache_key(config) != numba_key
     keys = set()
     for name, value in (("OPENBLAS_CORETYPE", None), ("OPENBLAS_CORETYPE", "Haswell"),
                         ("OPENBLAS_CORETYPE", "SkylakeX")):

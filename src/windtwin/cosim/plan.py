@@ -364,7 +364,11 @@ def _wind_record_s(config) -> float:
 def _cache_key(config: dict) -> str:
     """What a plan depends on: the configuration without its namespace, outputs and duration
     (a longer run needs no other plan, unless its turbulence record must be longer), the
-    bytes of the files it names, and the code."""
+    bytes of the files it names, the code, and the kernel (the trim runs the kernel's aero,
+    so a plan made under WINDTWIN_KERNEL=numpy differs from one made under numba in its
+    last bits)."""
+    from windtwin.compiled import kernel_choice
+
     data = config.to_dict()
     keyed = {k: v for k, v in data.items() if k not in ("namespace", "outputs", "duration_s")}
     keyed["wind_record_s"] = _wind_record_s(config)
@@ -377,7 +381,7 @@ def _cache_key(config: dict) -> str:
             value = data.get(section, {}).get(key)
             if isinstance(value, str) and Path(value).is_file():
                 h.update(Path(value).read_bytes())
-    h.update(_source_digest().encode())
+    h.update(_source_digest().encode() + b"\0kernel=" + kernel_choice().encode())
     return h.hexdigest()[:32]
 
 
