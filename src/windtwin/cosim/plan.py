@@ -325,6 +325,7 @@ def make_plan(config=None) -> Plan:
 # the environment variables that change which kernels numpy and OpenBLAS run (read when they load)
 KERNEL_VARIABLES = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES")
 
+
 def cache_dir() -> Path:
     """Where plans are kept between runs: $WINDTWIN_CACHE, else ~/.cache/windtwin."""
     import os
