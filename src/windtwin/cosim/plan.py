@@ -335,22 +335,29 @@ def cache_dir() -> Path:
 
 
 def _source_digest() -> str:
-    """sha256 over windtwin's own files (code and data), the numeric libraries' versions and the
-    variables that choose their kernels: a cached plan is used only by the code that made it.
-    (OpenBLAS's SkylakeX and Haswell kernels, and numpy's AVX-512 and AVX2 loops, round
-    differently in the last place, and a plan's linear algebra carries that into every payload:
-    tests/conftest.py.)"""
-    import os
-
+    """sha256 over windtwin's own files (code and data) and the numeric libraries' versions:
+    a cached plan is used only by the code that made it."""
     import scipy
 
     root = Path(__file__).resolve().parents[1]
-    kernels = " ".join(f"{v}={os.environ.get(v, '')}" for v in KERNEL_VARIABLES)
-    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__} {kernels}".encode())
+    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
     for path in sorted(root.rglob("*")):
         if path.is_file() and "__pycache__" not in path.parts:
             h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
+
+
+def _kernels() -> str:
+    """The kernels a plan is made with: windtwin's (the trim runs the kernel's aero, and the
+    numpy and numba kernels agree to round-off only) and the variables that choose numpy's and
+    OpenBLAS's (OpenBLAS's SkylakeX and Haswell kernels, and numpy's AVX-512 and AVX2 loops,
+    round differently in the last place, and a plan's linear algebra carries that into every
+    payload: tests/conftest.py)."""
+    import os
+
+    from windtwin.compiled import kernel_choice
+
+    return " ".join([f"kernel={kernel_choice()}"] + [f"{v}={os.environ.get(v, '')}" for v in KERNEL_VARIABLES])
 
 
 def _wind_record_s(config) -> float:
@@ -365,11 +372,7 @@ def _wind_record_s(config) -> float:
 def _cache_key(config: dict) -> str:
     """What a plan depends on: the configuration without its namespace, outputs and duration
     (a longer run needs no other plan, unless its turbulence record must be longer), the
-    bytes of the files it names, the code, and the kernel (the trim runs the kernel's aero,
-    so a plan made under WINDTWIN_KERNEL=numpy differs from one made under numba in its
-    last bits)."""
-    from windtwin.compiled import kernel_choice
-
+    bytes of the files it names, the code, and the kernels (`_kernels`)."""
     data = config.to_dict()
     keyed = {k: v for k, v in data.items() if k not in ("namespace", "outputs", "duration_s")}
     keyed["wind_record_s"] = _wind_record_s(config)
@@ -382,7 +385,7 @@ def _cache_key(config: dict) -> str:
             value = data.get(section, {}).get(key)
             if isinstance(value, str) and Path(value).is_file():
                 h.update(Path(value).read_bytes())
-    h.update(_source_digest().encode() + b"\0kernel=" + kernel_choice().encode())
+    h.update(_source_digest().encode() + b"\0" + _kernels().encode())
     return h.hexdigest()[:32]
 
 

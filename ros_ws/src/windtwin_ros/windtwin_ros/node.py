@@ -264,10 +264,9 @@ class LockstepNode(Node):
         """The DDS readers of every topic `_publish` writes, read from the publishers: at the
         start barrier (a reader the barrier waited for gets stamp 0 even when its matched event
         is not handled yet) and with each diagnostics message (should an event be missed)."""
-        for topic, pub in self.pubs.items():
-            self._dds_readers[topic] = pub.get_subscription_count()
-        if self.clock_pub is not None:
-            self._dds_readers[self._clock_topic] = self.clock_pub.get_subscription_count()
+        readers, pubs = self._dds_readers, self._all_pubs
+        for topic in readers:
+            readers[topic] = pubs[topic].get_subscription_count()
 
     def _in_process(self, role: str) -> bool:
         """The node of `role` (or its replayer) is in this process, on `intra`."""
