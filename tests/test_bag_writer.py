@@ -131,6 +131,42 @@ def test_same_messages_give_identical_files_and_digests(tmp_path):
     assert reader.payload_digest(a, topics=["/clock"]) != reader.payload_digest(d, topics=["/clock"])
 
 
+class LibraryPathWriter(BagWriter):
+    """A BagWriter whose messages go through the mcap Writer's own add_message."""
+
+    def _append(self, channel_id, sequence, log_time_ns, publish_time_ns, payload):
+        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=payload,
+                                 publish_time=publish_time_ns, sequence=sequence)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_messages_are_laid_out_as_the_mcap_writer_lays_them_out(tmp_path, compression):
+    """BagWriter packs its Message records, message indexes and statistics itself; the file is
+    byte for byte the one mcap's Writer.add_message makes of the same calls, log times out of
+    order, explicit publish times and sequences included."""
+    def write(cls, path):
+        with cls(path, chunk_interval_s=0.05, compression=compression) as bag:
+            for topic, type_name in TOPICS.items():
+                bag.add_topic(topic, type_name)
+            for k in range(40):
+                for i, (topic, msg) in enumerate(messages_at(k).items()):
+                    t = (k * STEP_NS + 5 * STEP_NS) if i == 1 and k % 7 == 0 else k * STEP_NS
+                    if i == 2:
+                        bag.write(topic, cdr.encode(TOPICS[topic], msg), t,
+                                  publish_time_ns=t + 5, sequence=1000 - k)
+                    else:
+                        bag.write_message(topic, msg, t)
+        return path.read_bytes()
+
+    ours = write(BagWriter, tmp_path / "ours.mcap")
+    theirs = write(LibraryPathWriter, tmp_path / "theirs.mcap")
+    assert ours == theirs
+    with open(tmp_path / "ours.mcap", "rb") as handle:
+        stats = make_reader(handle).get_summary().statistics
+    assert stats.message_count == 160 and stats.message_end_time == 40 * STEP_NS
+    assert stats.chunk_count >= 8
+
+
 def test_read_messages_in_log_time_order(tmp_path):
     path = write_bag(tmp_path / "run.mcap", steps=30)
     items = list(reader.read_messages(path, topics=["/clock", "/wt1/wind/inflow"]))

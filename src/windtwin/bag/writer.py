@@ -26,11 +26,13 @@ import copy
 import numbers
 import os
 import signal
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 import windtwin
@@ -60,6 +62,9 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
 # Bytes a Message record adds to its payload inside a chunk: opcode 1, record length 8,
 # channel id 2, sequence 4, log time 8, publish time 8 (MCAP specification, Message record).
 _MESSAGE_RECORD_OVERHEAD = 31
+# The head of that record: opcode, length of the rest, channel id, sequence, log time, publish time.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = 0x05      # MCAP specification, Opcodes: Message
 
 
 @dataclass(frozen=True)
@@ -279,9 +284,8 @@ class BagWriter:
             self._chunk_first_log = log_time_ns
             if self._max_wall is not None:
                 self._chunk_first_wall = time.monotonic()
-        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=payload,
-                                 publish_time=log_time_ns if publish_time_ns is None
-                                 else publish_time_ns, sequence=sequence)
+        self._append(channel_id, sequence, log_time_ns,
+                     log_time_ns if publish_time_ns is None else publish_time_ns, payload)
         self._last_log_ns = log_time_ns
         self.message_count += 1
         self._chunk_messages += 1
@@ -291,6 +295,35 @@ class BagWriter:
                 or (self._max_wall is not None
                     and time.monotonic() - self._chunk_first_wall >= self._max_wall)):
             self.flush()
+
+    def _append(self, channel_id: int, sequence: int, log_time_ns: int, publish_time_ns: int,
+                payload: bytes) -> None:
+        """Add one Message record to the open chunk: the bytes, the message index entry and the
+        statistics the mcap Writer's `add_message` makes (mcap 1.6.0, pinned), in one pack of
+        the record's head instead of a record object and seven packs. The writer's chunk never
+        closes itself (its chunk_size is 2**62): `write` decides when a chunk is written."""
+        w = self._writer
+        chunk = w._Writer__chunk_builder
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        index.records.append((log_time_ns, out.tell()))
+        if chunk.num_messages == 0 or log_time_ns < chunk.message_start_time:
+            chunk.message_start_time = log_time_ns
+        if log_time_ns > chunk.message_end_time:
+            chunk.message_end_time = log_time_ns
+        chunk.num_messages += 1
+        out.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, 22 + len(payload), channel_id, sequence,
+                                     log_time_ns, publish_time_ns))
+        out.write(payload)
+        stats = w._Writer__statistics
+        if stats.message_count == 0 or log_time_ns < stats.message_start_time:
+            stats.message_start_time = log_time_ns
+        if log_time_ns > stats.message_end_time:
+            stats.message_end_time = log_time_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
 
     def write_message(self, topic: str, msg: dict, log_time_ns: int,
                       publish_time_ns: int | None = None) -> None:
