@@ -12,12 +12,12 @@ import pytest
 
 from windtwin.bag import cdr
 from windtwin.cosim.bonds import BondAudit, energy_residual
-from windtwin.cosim.codec import TopicCodec
+from windtwin.cosim.codec import TopicCodec, clock_payload
 from windtwin.cosim.config import load_config
 from windtwin.cosim.subsystem import CheckedInputs
 from windtwin.cosim.twin import build_twin
 from windtwin.cosim.wiring import MODAL_WIRING, TWIN_WIRING, Bond
-from windtwin.errors import SimulationError
+from windtwin.errors import InputError, SimulationError
 
 
 @pytest.fixture(scope="module")
@@ -389,3 +389,16 @@ def test_the_inputs_read_from_the_codecs_buffer_are_those_decoded_from_its_paylo
     changed = [p for p in after if not np.array_equal(after[p], before[p])]
     assert changed and all(twin.wiring.input_source(reader, p).source[0] == "aero" for p in changed)
     assert all(np.array_equal(after[p], before[p]) for p in after if p not in changed)
+
+
+@pytest.mark.parametrize("stamp_ns", [0, 10_000_000, 999_999_999, 1_000_000_000, 1_234_567_891_011,
+                                      (2**31 - 1) * 1_000_000_000 + 999_999_999])
+def test_a_clock_payload_is_the_cdr_encoding_of_the_clock_message(stamp_ns):
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    assert clock_payload(stamp_ns) == cdr.encode("rosgraph_msgs/msg/Clock",
+                                                 {"clock": {"sec": sec, "nanosec": nanosec}})
+
+
+def test_a_clock_stamp_beyond_int32_seconds_is_refused_by_name():
+    with pytest.raises(InputError, match="2147483648"):
+        clock_payload(2**31 * 1_000_000_000)

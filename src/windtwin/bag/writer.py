@@ -23,6 +23,7 @@ rosbag2_storage/src/rosbag2_storage/qos.cpp (QoS YAML: string policy names, dura
 from __future__ import annotations
 
 import copy
+import itertools
 import numbers
 import os
 import signal
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
@@ -64,7 +66,18 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
 _MESSAGE_RECORD_OVERHEAD = 31
 # The head of that record: opcode, length of the rest, channel id, sequence, log time, publish time.
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
-_MESSAGE_OPCODE = 0x05      # MCAP specification, Opcodes: Message
+_MESSAGE, _MESSAGE_INDEX = int(Opcode.MESSAGE), int(Opcode.MESSAGE_INDEX)
+
+
+class _PackedMessageIndex(MessageIndex):
+    """A chunk's Message Index record for one channel (channel id, byte length of the entries,
+    then log time and offset of each message), written in one pack instead of mcap's two
+    packs an entry; the same bytes."""
+
+    def write(self, stream) -> None:
+        n = len(self.records)
+        stream.write(struct.pack(f"<BQHI{2 * n}Q", _MESSAGE_INDEX, 6 + 16 * n, self.channel_id,
+                                 16 * n, *itertools.chain.from_iterable(self.records)))
 
 
 @dataclass(frozen=True)
@@ -307,14 +320,15 @@ class BagWriter:
         out = chunk.record_writer._buffer
         index = chunk.message_indices.get(channel_id)
         if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index = chunk.message_indices[channel_id] = _PackedMessageIndex(channel_id=channel_id,
+                                                                                records=[])
         index.records.append((log_time_ns, out.tell()))
         if chunk.num_messages == 0 or log_time_ns < chunk.message_start_time:
             chunk.message_start_time = log_time_ns
         if log_time_ns > chunk.message_end_time:
             chunk.message_end_time = log_time_ns
         chunk.num_messages += 1
-        out.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, 22 + len(payload), channel_id, sequence,
+        out.write(_MESSAGE_HEAD.pack(_MESSAGE, 22 + len(payload), channel_id, sequence,
                                      log_time_ns, publish_time_ns))
         out.write(payload)
         stats = w._Writer__statistics

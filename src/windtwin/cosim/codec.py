@@ -43,9 +43,18 @@ def frame_id(namespace: str, frame: str) -> str:
     return f"{ns}/{frame}" if ns else frame
 
 
+_CLOCK_PAYLOAD = struct.Struct("<4siI")
+
+
 def clock_payload(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/Clock at stamp_ns as CDR: the encapsulation header, int32 sec, uint32
+    nanosec (the bytes `cdr.encode` makes, in one pack; a stamp out of int32 seconds is left to
+    `cdr.encode`, which names it)."""
     sec, nanosec = split_stamp(stamp_ns)
-    return cdr.encode(CLOCK, {"clock": {"sec": sec, "nanosec": nanosec}})
+    try:
+        return _CLOCK_PAYLOAD.pack(cdr.ENCAPSULATION_HEADER, sec, nanosec)
+    except struct.error:
+        return cdr.encode(CLOCK, {"clock": {"sec": sec, "nanosec": nanosec}})
 
 
 def _sentinel(k: int) -> float:
