@@ -18,7 +18,7 @@ RUNS = [
     ("bench_twin.py", ["--duration", "20"]),
     ("bench_kernel.py", []),
     ("profile_step.py", ["--steps", "1000", "--rounds", "2"]),
-    ("bench_simulate.py", ["--duration", "60", "--repeat", "2"]),
+    ("bench_simulate.py", ["--duration", "60", "--repeat", "2", "--up"]),
     ("compare_kernels.py", ["--cases", "default_5s,ntm_10min_8s"]),
     ("bench_bringup.py", ["--repeat", "2"]),
     ("bench_ros.py", ["--duration", "10", "--paced", "5"]),
