@@ -6,7 +6,9 @@ message type (name `pkg/msg/Type`, encoding `ros2msg`, the type's full .msg text
 `windtwin.bag.msgdefs.schema_text`), one channel per topic (message encoding `cdr`, metadata
 `offered_qos_profiles` in rosbag2's YAML form and `topic_type_hash` RIHS01), chunked messages
 with message indexes, chunk indexes, statistics and summary offsets (written by the `mcap`
-package's Writer on `close()`).
+package's Writer on `close()`). The Message records and their index entries are packed here, one
+`struct` call each (`BagWriter._append`): the bytes mcap's `add_message` writes, at about a
+third of its cost (tests/test_bag_writer.py holds the two to the same file).
 
 Crash safety: a chunk is closed and handed to the operating system as soon as it holds
 `chunk_interval_s` of log time or `chunk_size` bytes (or `max_unflushed_wall_s` of wall time,
