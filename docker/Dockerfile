@@ -35,6 +35,12 @@ COPY pyproject.toml ${WINDTWIN_HOME}/src/
 COPY src ${WINDTWIN_HOME}/src/src
 RUN "${VIRTUAL_ENV}/bin/pip" install --no-cache-dir --no-deps "${WINDTWIN_HOME}/src"
 
+# The compiled kernels and the default run's plan into root's cache (~/.cache/windtwin), as the
+# Makefile's install step does: otherwise every container compiles numba's kernels and plans at
+# its first start (about 25 s of CPU for the aero and rotor nodes, each in its own container).
+# numba recompiles by itself on a host whose CPU differs from the build's.
+RUN "${VIRTUAL_ENV}/bin/python" -m windtwin.cosim.warm_kernel
+
 # The ROS package, built by colcon with the venv's interpreter so that its console scripts
 # (windtwin_wind, windtwin_aero, ...) run in the venv and see windtwin and numpy 2.
 COPY ros_ws/src ${WINDTWIN_HOME}/ws/src

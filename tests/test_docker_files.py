@@ -161,3 +161,21 @@ def test_image_default_command_is_a_valid_windtwin_command():
     words = yaml.safe_load(cmd)  # exec form: a JSON list
     assert words[0] == "windtwin"
     build_parser().parse_args(words[1:])
+
+
+def test_the_image_runs_modules_that_exist_and_warms_the_kernels():
+    """Every windtwin module the Dockerfile runs (`python -m windtwin...`) exists in this tree
+    (venv and colcon come from the image), and the image fills numba's cache and the plan
+    cache at build time, as the Makefile's install step does."""
+    import importlib.util
+
+    modules = []
+    for instruction, arguments in _dockerfile_instructions():
+        words = arguments.split()
+        if instruction == "RUN":
+            modules += [words[i + 1].strip('"') for i, w in enumerate(words[:-1]) if w == "-m"]
+    assert "windtwin.cosim.warm_kernel" in modules
+    ours = [m for m in modules if m.split(".")[0] in ("windtwin", "windtwin_ros")]
+    assert ours
+    for module in ours:
+        assert importlib.util.find_spec(module) is not None, module
