@@ -35,7 +35,9 @@ def timed(cmd: list[str], env: dict, cwd: str | None = None) -> tuple[float, flo
     """(wall s, CPU s user + system) of one command, start to exit."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, env=env, cwd=cwd, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL)
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)}: exit status {done.returncode} (its output above)")
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -53,6 +55,8 @@ def openfast_binary() -> str | None:
 
 def deck_duration(fst: str) -> float:
     """TMax (s) of an OpenFAST .fst deck (the line `value  TMax  - ...`)."""
+    if not Path(fst).is_file():
+        raise SystemExit(f"--openfast-deck = {fst!r}: expected an OpenFAST .fst file that exists")
     for line in Path(fst).read_text(errors="replace").splitlines():
         words = line.split()
         if len(words) > 1 and words[1] == "TMax":
