@@ -207,3 +207,32 @@ def test_progress_lines_go_to_stderr_and_leave_the_json_alone(tmp_path, capsys):
     assert json.loads(captured.out)["steps"] == 20
     lines = captured.err.splitlines()
     assert len(lines) == 11 and lines[5].startswith("simulate:  50 % (10/20 steps")
+
+
+def _subcommands(parser):
+    return next(a for a in parser._actions if a.dest == "command").choices
+
+
+def test_the_command_table_is_what_the_modules_register_and_a_command_parses_alone():
+    """`COMMAND_MODULES` names every command its module registers, in `--help`'s order; the
+    parser built for one command (its module only) gives that command the same help as the
+    whole parser, and a name of no command gets the whole parser."""
+    from windtwin.cli import COMMAND_MODULES
+
+    whole = _subcommands(build_parser())
+    assert list(whole) == [c for commands in COMMAND_MODULES.values() for c in commands]
+    for module, commands in COMMAND_MODULES.items():
+        alone = _subcommands(build_parser(commands[0]))
+        assert list(alone) == list(commands), module
+        for command in commands:
+            assert alone[command].format_help() == whole[command].format_help(), command
+    assert list(_subcommands(build_parser("no-such-command"))) == list(whole)
+    assert list(_subcommands(build_parser("--help"))) == list(whole)
+
+
+def test_a_command_imports_no_other_commands_module():
+    code = ("import sys; from windtwin.cli import main; code = main(['simulate', '--help']); "
+            "print(sorted(m for m in sys.modules if m.startswith('windtwin.cli.')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "['windtwin.cli.sim_cmd']"

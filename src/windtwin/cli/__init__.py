@@ -17,24 +17,28 @@ from windtwin.argparsing import Parser
 from windtwin.errors import InputError, RecordingError, SimulationError
 from windtwin.terminal import closed_pipe
 
-# Module name in windtwin.cli -> the sub-commands it registers (kept in one place so that
-# `windtwin --help` lists them in a stable order).
-COMMAND_MODULES = (
-    "main_job",     # main
-    "model",        # model, paper-figures
-    "turbine_cmd",  # turbine, import
-    "bem_cmd",      # bem
-    "sim_cmd",      # steady, simulate, plot, study
-    "outputs_cmd",  # export, stats
-    "bag_cmd",      # bag-info, bag-repair, bag-digest
-    "ros_cmd",      # up, record, replay, monitor, topics
-)
+# Module name in windtwin.cli -> the sub-commands it registers, in the order `windtwin --help`
+# lists them (tests/test_cli.py holds this to what the modules register). A command's own
+# module is all a run of it imports: the other modules' imports took 0.13-0.2 s of every start.
+COMMAND_MODULES = {
+    "main_job": ("main",),
+    "model": ("model", "paper-figures"),
+    "turbine_cmd": ("turbine", "import"),
+    "bem_cmd": ("bem",),
+    "sim_cmd": ("steady", "simulate", "plot", "study"),
+    "outputs_cmd": ("export", "stats"),
+    "bag_cmd": ("bag-info", "bag-repair", "bag-digest"),
+    "ros_cmd": ("up", "hosts", "summary", "record", "replay", "monitor", "topics"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every sub-command, or, for a `command` of COMMAND_MODULES, of that command's
+    module only (the same parser for it; anything else, --help included, gets all of them)."""
     parser = Parser(prog="windtwin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    modules = [name for name, commands in COMMAND_MODULES.items() if command in commands] or COMMAND_MODULES
+    for name in modules:
         try:
             module = importlib.import_module(f"windtwin.cli.{name}")
         except ModuleNotFoundError as exc:
@@ -59,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     # ignored, the write fails with EFBIG and the recording is finished as far as it fits.
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(words[0] if words else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2, one line printed)
