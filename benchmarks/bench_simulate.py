@@ -75,8 +75,14 @@ def main() -> None:
                         help="ROS_DOMAIN_ID of the up runs")
     parser.add_argument("--openfast-deck", help="the .fst deck OpenFAST runs (its TMax as it says)")
     args = parser.parse_args()
+    if args.repeat < 1:
+        raise SystemExit(f"--repeat = {args.repeat}: expected at least 1 round after the first")
     duration = f"{args.duration:g}"
     binary = openfast_binary()
+    openfast = binary is not None and args.openfast_deck is not None
+    if openfast:
+        deck = Path(args.openfast_deck).resolve()
+        t_max = deck_duration(str(deck))
     tmp = tempfile.TemporaryDirectory()
     bag = str(Path(tmp.name) / "run.mcap")
     commands: dict[str, tuple[list[str], dict, str | None]] = {}
@@ -88,10 +94,7 @@ def main() -> None:
         commands["up (six processes)"] = (
             [sys.executable, "-m", "windtwin", "up", "--duration", duration, "--domain-id", str(args.domain_id)],
             dict(os.environ), None)
-    openfast = binary is not None and args.openfast_deck is not None
     if openfast:
-        deck = Path(args.openfast_deck).resolve()
-        t_max = deck_duration(str(deck))
         commands["OpenFAST"] = ([binary, deck.name], dict(os.environ), str(deck.parent))
     runs: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
     with tmp:

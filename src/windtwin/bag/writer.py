@@ -63,11 +63,10 @@ LIVELINESS = ("automatic", "manual_by_topic", "system_default", "best_available"
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE, "": CompressionType.NONE}
-# Bytes a Message record adds to its payload inside a chunk: opcode 1, record length 8,
-# channel id 2, sequence 4, log time 8, publish time 8 (MCAP specification, Message record).
-_MESSAGE_RECORD_OVERHEAD = 31
-# The head of that record: opcode, length of the rest, channel id, sequence, log time, publish time.
+# The head a Message record adds to its payload inside a chunk: opcode 1, record length 8,
+# channel id 2, sequence 4, log time 8, publish time 8 bytes (MCAP specification, Message record).
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_RECORD_OVERHEAD = _MESSAGE_HEAD.size     # 31
 _MESSAGE, _MESSAGE_INDEX = int(Opcode.MESSAGE), int(Opcode.MESSAGE_INDEX)
 
 

@@ -18,7 +18,7 @@ from windtwin.errors import InputError, RecordingError, SimulationError
 from windtwin.terminal import closed_pipe
 
 # Module name in windtwin.cli -> the sub-commands it registers, in the order `windtwin --help`
-# lists them (tests/test_cli.py holds this to what the modules register). A command's own
+# lists them (tests/test_cli_conventions.py holds this to what the modules register). A command's own
 # module is all a run of it imports: the other modules' imports took 0.13-0.2 s of every start.
 COMMAND_MODULES = {
     "main_job": ("main",),
